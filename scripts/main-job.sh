@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The main job of the README: builds everything, installs the FEniCSx
+# environment if missing, and writes the default comparison report (SPH against
+# FEM for crack-block and lined-tunnel) under reports/latest/.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+bash scripts/setup-python.sh
+export IKSPH_PYTHON_VENV="$ROOT/.venv/bin/python"
+cargo build --release --locked
+./target/release/iksph verify --out reports/latest "$@"
+echo "report: $ROOT/reports/latest/index.html"

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The test command of the README: sets up everything on a fresh machine (Rust
+# build, the FEniCSx virtual environment) and runs all tests, Rust and Python.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+bash scripts/setup-python.sh
+export IKSPH_PYTHON_VENV="$ROOT/.venv/bin/python"
+cargo build --release --locked
+cargo test --release --locked
+"$ROOT/.venv/bin/python" -m pytest -q fenics_ref/tests

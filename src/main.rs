@@ -1,0 +1,191 @@
+//! The `iksph` command line: list and show the built-in scenes, run a scene.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+
+use iksph::builtin;
+use iksph::kernel::KERNELS;
+use iksph::model::Model;
+use iksph::output::{RunSummary, RunWriter, write_summary};
+use iksph::particles::Phase;
+use iksph::scene::{InSitu, Scene};
+use iksph::solver::{Simulation, SolverError};
+
+/// 2P-IKSPH: SPH for elastic-brittle solids with water-pressure-driven fracture.
+#[derive(Parser)]
+#[command(name = "iksph", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in scenes.
+    Scenes,
+    /// Work with one scene.
+    Scene {
+        #[command(subcommand)]
+        action: SceneAction,
+    },
+    /// List the SPH kernels.
+    Kernels,
+    /// Run a built-in scene or a scene file.
+    Run {
+        /// Built-in scene name or path to a TOML file.
+        scene: String,
+        /// Output directory (default: reports/runs/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene key, e.g. --set domain.dx=0.1 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneAction {
+    /// Print a built-in scene's TOML (a starting point for a new scene).
+    Show {
+        /// Scene name.
+        name: String,
+    },
+}
+
+/// Exit code for bad input (scene, arguments).
+const BAD_INPUT: u8 = 2;
+/// Exit code for a run stopped by the solver (blow-up, step limit).
+const SOLVER_STOPPED: u8 = 3;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Scenes => {
+            for (name, text) in builtin::SCENES {
+                println!("{name:16} {}", builtin::description(text));
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Scene { action: SceneAction::Show { name } } => match builtin::scene_text(&name) {
+            Some(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            None => bad_input(&format!("scene \"{name}\" is not a built-in scene (see `iksph scenes`)")),
+        },
+        Command::Kernels => {
+            for k in KERNELS {
+                println!("{:16} support {}h", k.name(), k.support());
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Run { scene, out, set, quiet } => run(&scene, out, &set, quiet),
+    }
+}
+
+fn bad_input(message: &str) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(BAD_INPUT)
+}
+
+fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Scene, String> {
+    let text = match builtin::scene_text(name_or_path) {
+        Some(t) => t.to_string(),
+        None => std::fs::read_to_string(name_or_path).map_err(|e| {
+            format!("scene \"{name_or_path}\" is neither a built-in scene (see `iksph scenes`) nor a readable file: {e}")
+        })?,
+    };
+    Scene::from_toml(&text, overrides).map_err(|e| e.to_string())
+}
+
+fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bool) -> ExitCode {
+    let scene = match load_scene(name_or_path, overrides) {
+        Ok(s) => s,
+        Err(e) => return bad_input(&e),
+    };
+    let model = match Model::build(&scene) {
+        Ok(m) => m,
+        Err(e) => return bad_input(&e),
+    };
+    let threads = scene.solver.threads;
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(p) => p,
+        Err(e) => return bad_input(&format!("solver.threads = {threads}: {e}")),
+    };
+    let dir = out.unwrap_or_else(|| PathBuf::from("reports/runs").join(&scene.name));
+    let started = Instant::now();
+    pool.install(|| {
+        let mut sim = Simulation::new(model);
+        let mut writer = match RunWriter::create(&dir, &sim, quiet) {
+            Ok(w) => w,
+            Err(e) => {
+                eprintln!("error: cannot write {}: {e}", dir.display());
+                return ExitCode::FAILURE;
+            }
+        };
+        writer.initial(&sim);
+        let result = sim.run(&mut writer);
+        let mut error = None;
+        let stages = match result {
+            Ok(s) => s,
+            Err(e) => {
+                if matches!(e, SolverError::BlowUp { .. })
+                    && let Ok(Some(path)) = writer.keep_last_good()
+                {
+                    eprintln!("last good state: {}", path.display());
+                }
+                error = Some(e);
+                Vec::new()
+            }
+        };
+        let io = writer.finish();
+        let p = &sim.model.particles;
+        let summary = RunSummary {
+            scene: sim.model.scene.name.clone(),
+            scene_toml: sim.model.scene.to_toml(),
+            particles: p.len(),
+            solid_particles: (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).count(),
+            ghost_particles: sim.ghost_count(),
+            neighbour_pairs: sim.pair_count(),
+            threads: rayon::current_num_threads(),
+            modules_active: sim.modules.clone(),
+            in_situ: match (sim.model.initial_stress.is_some(), sim.model.scene.solver.in_situ) {
+                (false, _) => "none".into(),
+                (true, InSitu::Initial) => "initial state (exact equilibrium)".into(),
+                (true, InSitu::Ramp) => "ramp 1000 + hold 3000 steps".into(),
+            },
+            residual: stages.last().map_or(f64::NAN, |s| s.residual),
+            stages: stages.clone(),
+            steps: sim.step,
+            wall_time_s: started.elapsed().as_secs_f64(),
+            error: error.as_ref().map(|e| e.to_string()),
+        };
+        if let Err(e) = io.and_then(|_| write_summary(&dir, &summary)) {
+            eprintln!("error: cannot write {}: {e}", dir.display());
+            return ExitCode::FAILURE;
+        }
+        if !quiet {
+            for s in &stages {
+                eprintln!(
+                    "stage {:12} steps {:7} residual {:.2e} wall {:.2} s",
+                    s.name, s.steps, s.residual, s.wall_time_s
+                );
+            }
+            eprintln!("modules: {}", sim.modules.join(", "));
+            eprintln!("output: {}", dir.display());
+        }
+        match error {
+            Some(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(SOLVER_STOPPED)
+            }
+            None => ExitCode::SUCCESS,
+        }
+    })
+}

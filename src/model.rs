@@ -1,0 +1,282 @@
+//! A model built from a scene: the particle lattice with regions and materials
+//! (the paper's "particle domain searching method", §4.1, by signed-distance
+//! shapes), ghost layers for the edge conditions, cracks and stages.
+
+use crate::boundary::{BoundarySpec, Ghost, Lattice, build_ghosts};
+use crate::kernel::{Kernel, kernel_by_name};
+use crate::material::Material;
+use crate::particles::{Particles, Phase};
+use crate::scene::{CrackSpec, RegionSpec, Scene, StageAction, StageSpec};
+use crate::stress::Stress;
+
+/// The exact solution of a case, if it has one.
+pub type ExactStress = Box<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
+
+/// Everything the solver needs, derived once from a scene.
+pub struct Model {
+    /// The scene it was built from (after the case expanded it).
+    pub scene: Scene,
+    /// The particle lattice.
+    pub lattice: Lattice,
+    /// Materials, indexed as in `particles.material`.
+    pub materials: Vec<Material>,
+    /// Regions in painting order (index = `particles.region`).
+    pub regions: Vec<RegionSpec>,
+    /// The particles.
+    pub particles: Particles,
+    /// Edge conditions.
+    pub boundary: BoundarySpec,
+    /// Ghost particles outside the model.
+    pub ghosts: Vec<Ghost>,
+    /// Cracks.
+    pub cracks: Vec<CrackSpec>,
+    /// Stages in order.
+    pub stages: Vec<StageSpec>,
+    /// Initial in-plane stress of the solids.
+    pub initial_stress: Option<[f64; 3]>,
+    /// The kernel.
+    pub kernel: &'static dyn Kernel,
+    /// Smoothing length h = κ dx.
+    pub smoothing_length: f64,
+    /// The case's exact stress, where it has one.
+    pub exact: Option<ExactStress>,
+}
+
+impl Model {
+    /// Builds the model; errors name the scene key at fault.
+    pub fn build(scene: &Scene) -> Result<Model, String> {
+        let d = scene.domain;
+        let lattice = Lattice {
+            origin: [-0.5 * d.width, -0.5 * d.height],
+            nx: (d.width / d.dx).round() as usize,
+            ny: (d.height / d.dx).round() as usize,
+            dx: d.dx,
+        };
+        let kernel = kernel_by_name(&scene.solver.kernel)
+            .ok_or_else(|| format!("solver.kernel = \"{}\" is not a kernel", scene.solver.kernel))?;
+        let h = scene.solver.kappa * d.dx;
+        let material_names: Vec<&String> = scene.materials.keys().collect();
+        let materials: Vec<Material> = scene.materials.iter().map(|(n, s)| Material::new(n, s.clone())).collect();
+        let (regions, boundary, cracks, initial_stress, stages, exact) = match &scene.case {
+            Some(case) => {
+                let s = case.setup(scene);
+                (s.regions, s.boundary, s.cracks, s.initial_stress, s.stages, case.exact_stress(scene))
+            }
+            None => (
+                scene.regions.clone(),
+                scene.boundary.expect("validated: boundary present"),
+                scene.cracks.clone(),
+                scene.initial.stress,
+                scene.stages.clone(),
+                None,
+            ),
+        };
+        let stages = if stages.is_empty() { vec![StageSpec { name: "load".into(), actions: vec![] }] } else { stages };
+        if regions.len() > u16::MAX as usize {
+            return Err(format!("regions: {} regions are more than {}", regions.len(), u16::MAX));
+        }
+        let mut particles = Particles::default();
+        let region_at = |x: [f64; 2]| regions.iter().rposition(|r| r.shape.as_ref().is_none_or(|s| s.contains(x)));
+        for j in 0..lattice.ny {
+            for i in 0..lattice.nx {
+                let centre = lattice.centre(i as i64, j as i64);
+                let cell = cut_cell(&regions, &region_at, centre, d.dx)
+                    .ok_or_else(|| format!("regions: the point {centre:?} lies in no region; give the first region no shape"))?;
+                particles.push_void(cell.position, cell.region as u16, cell.volume);
+                let r = &regions[cell.region];
+                let k = particles.len() - 1;
+                match &r.material {
+                    Some(m) => {
+                        let mi = material_names.iter().position(|n| *n == m).expect("validated material");
+                        let mat = &materials[mi];
+                        let s0 = initial_stress.map_or(Stress::ZERO, |s| {
+                            Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1]))
+                        });
+                        particles.make_solid(k, mi as u32, mat.spec.rho, mat.shear_modulus, mat.bulk_modulus, s0);
+                    }
+                    None => particles.make_void(k, Stress::pressure(r.pressure)),
+                }
+            }
+        }
+        for v in &scene.initial.velocity {
+            for i in 0..particles.len() {
+                if particles.phase[i] == Phase::Solid && v.shape.contains(particles.position[i]) {
+                    particles.velocity[i] = v.velocity;
+                }
+            }
+        }
+        for (k, c) in cracks.iter().enumerate() {
+            if let Some(i) = particles.position.iter().position(|&p| distance_to_segment(p, c.a, c.b) < 1e-6 * d.dx) {
+                return Err(format!(
+                    "cracks[{k}] passes through particle {i} at {:?}; move the crack or change domain.dx = {}",
+                    particles.position[i], d.dx
+                ));
+            }
+        }
+        let layers = (kernel.support() * h / d.dx).ceil() as usize;
+        let exact_ref = exact.as_deref().map(|f| f as &dyn Fn([f64; 2]) -> Stress);
+        let ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref)?;
+        let region_names: Vec<&str> = regions.iter().map(|r| r.name.as_str()).collect();
+        for (k, s) in stages.iter().enumerate() {
+            for a in &s.actions {
+                let region = match a {
+                    StageAction::Excavate { region, .. }
+                    | StageAction::Activate { region, .. }
+                    | StageAction::Pressurize { region, .. } => region,
+                };
+                if !region_names.contains(&region.as_str()) {
+                    return Err(format!("stages[{k}]: region = \"{region}\" is not a region"));
+                }
+            }
+        }
+        let mut scene = scene.clone();
+        scene.solver.kernel = kernel.name().to_string();
+        Ok(Model {
+            scene,
+            lattice,
+            materials,
+            regions,
+            particles,
+            boundary,
+            ghosts,
+            cracks,
+            stages,
+            initial_stress,
+            kernel,
+            smoothing_length: h,
+            exact,
+        })
+    }
+
+    /// Index of a region by name.
+    pub fn region_index(&self, name: &str) -> Option<u16> {
+        self.regions.iter().position(|r| r.name == name).map(|i| i as u16)
+    }
+
+    /// Index of a material by name.
+    pub fn material_index(&self, name: &str) -> Option<u32> {
+        self.materials.iter().position(|m| m.name == name).map(|i| i as u32)
+    }
+
+    /// Applies a stage's actions (paper §4.2 birth and death).
+    pub fn apply_stage(&mut self, stage: &StageSpec) {
+        for action in &stage.actions {
+            match action {
+                StageAction::Excavate { region, stress } => {
+                    let r = self.region_index(region).expect("validated region");
+                    let carried = Stress::new(stress[0], stress[1], stress[2], 0.0);
+                    for i in 0..self.particles.len() {
+                        if self.particles.region[i] == r {
+                            self.particles.make_void(i, carried);
+                        }
+                    }
+                }
+                StageAction::Activate { region, material } => {
+                    let r = self.region_index(region).expect("validated region");
+                    let mi = self.material_index(material).expect("validated material");
+                    let m = &self.materials[mi as usize];
+                    for i in 0..self.particles.len() {
+                        if self.particles.region[i] == r {
+                            self.particles.make_solid(
+                                i,
+                                mi,
+                                m.spec.rho,
+                                m.shear_modulus,
+                                m.bulk_modulus,
+                                Stress::ZERO,
+                            );
+                        }
+                    }
+                }
+                StageAction::Pressurize { region, pressure } => {
+                    let r = self.region_index(region).expect("validated region");
+                    for i in 0..self.particles.len() {
+                        if self.particles.region[i] == r && self.particles.phase[i] == Phase::Void {
+                            self.particles.stress[i] = Stress::pressure(*pressure);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Largest P-wave speed among solid particles (m/s).
+    pub fn max_wave_speed(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.phase[i] == Phase::Solid)
+            .map(|i| ((p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]) / p.density[i]).sqrt())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The particle of one lattice cell: its region, position and volume.
+struct CellParticle {
+    region: usize,
+    position: [f64; 2],
+    volume: f64,
+}
+
+/// Sub-samples per cell side for cells cut by a solid–void boundary.
+const CUT_SAMPLES: usize = 8;
+/// Smallest solid fraction of a cut cell that still makes a solid particle.
+const MIN_SOLID_FRACTION: f64 = 0.1;
+
+/// The particle of the cell centred at `centre`. A cell that a region with a material
+/// shares with a void region that is void from the start (a hole, water) becomes a
+/// solid particle at the centroid of its solid part with that part's volume, so that
+/// curved free and loaded surfaces are not staircased; every other cell takes the
+/// region at its centre and the full volume dx², keeping the lattice regular inside
+/// the solid (where a regular lattice is what makes a uniform stress exact).
+fn cut_cell(
+    regions: &[RegionSpec],
+    region_at: &dyn Fn([f64; 2]) -> Option<usize>,
+    centre: [f64; 2],
+    dx: f64,
+) -> Option<CellParticle> {
+    let full = CellParticle { region: region_at(centre)?, position: centre, volume: dx * dx };
+    let near_void = regions.iter().any(|r| {
+        r.material.is_none() && r.shape.as_ref().is_some_and(|s| s.signed_distance(centre).abs() < 0.75 * dx)
+    });
+    if !near_void {
+        return Some(full);
+    }
+    let n = CUT_SAMPLES;
+    let mut counts = vec![0usize; regions.len()];
+    let mut centroid = vec![[0.0; 2]; regions.len()];
+    for a in 0..n {
+        for b in 0..n {
+            let x = [
+                centre[0] + ((a as f64 + 0.5) / n as f64 - 0.5) * dx,
+                centre[1] + ((b as f64 + 0.5) / n as f64 - 0.5) * dx,
+            ];
+            if let Some(r) = region_at(x) {
+                counts[r] += 1;
+                centroid[r][0] += x[0];
+                centroid[r][1] += x[1];
+            }
+        }
+    }
+    let solid: usize = (0..regions.len()).filter(|&r| regions[r].material.is_some()).map(|r| counts[r]).sum();
+    let fraction = solid as f64 / (n * n) as f64;
+    if fraction >= 1.0 || fraction < MIN_SOLID_FRACTION {
+        let region = (0..regions.len()).max_by_key(|&r| (counts[r], r)).unwrap_or(full.region);
+        return Some(CellParticle { region, ..full });
+    }
+    let region = (0..regions.len()).filter(|&r| regions[r].material.is_some()).max_by_key(|&r| (counts[r], r))?;
+    let (mut cx, mut cy) = (0.0, 0.0);
+    for r in (0..regions.len()).filter(|&r| regions[r].material.is_some()) {
+        cx += centroid[r][0];
+        cy += centroid[r][1];
+    }
+    Some(CellParticle { region, position: [cx / solid as f64, cy / solid as f64], volume: fraction * dx * dx })
+}
+
+/// Euclidean distance from p to the segment a–b.
+pub fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if len2 > 0.0 { ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    ((ap[0] - t * ab[0]).powi(2) + (ap[1] - t * ab[1]).powi(2)).sqrt()
+}

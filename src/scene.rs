@@ -1,0 +1,527 @@
+//! Scenes: the TOML description of a run (domain and dx, materials, regions from
+//! shapes or from a built-in case, boundary conditions, stages, solver settings,
+//! outputs). Unknown keys are rejected; every error names the key and the value.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::boundary::BoundarySpec;
+use crate::cases::CaseSpec;
+use crate::geometry::Shape;
+use crate::material::MaterialSpec;
+
+/// A complete scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name (used for output file names).
+    pub name: String,
+    /// What the scene models.
+    #[serde(default)]
+    pub description: String,
+    /// The rectangular model, centred on the origin, and the particle spacing.
+    pub domain: Domain,
+    /// Numerical settings.
+    #[serde(default)]
+    pub solver: SolverSettings,
+    /// Materials by name.
+    pub materials: BTreeMap<String, MaterialSpec>,
+    /// A built-in case of cases.md that generates regions, boundary, cracks and stages.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub case: Option<CaseSpec>,
+    /// Regions painted in order on the particle lattice (later ones win).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub regions: Vec<RegionSpec>,
+    /// Edge conditions (required unless a case gives them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<BoundarySpec>,
+    /// Pre-existing cracks (line segments with an internal pressure).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cracks: Vec<CrackSpec>,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// Load stages, run in order (none: one stage with the scene as given).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<StageSpec>,
+    /// What to write.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// The model rectangle [−W/2, W/2] × [−H/2, H/2] and the lattice spacing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Width W (m).
+    pub width: f64,
+    /// Height H (m).
+    pub height: f64,
+    /// Particle spacing dx (m); must divide W and H.
+    pub dx: f64,
+}
+
+/// A region of the lattice: solid of a material, or a void carrying a pressure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Name (the `group` of its particles).
+    pub name: String,
+    /// Where it is; absent means everywhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<Shape>,
+    /// Material of the solid; absent means a void.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
+    /// Pressure carried by a void (water), Pa, positive in compression.
+    #[serde(default)]
+    pub pressure: f64,
+}
+
+/// A straight crack: particle pairs whose connecting segment crosses it do not
+/// interact, and each sees the crack's water pressure instead of the other.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrackSpec {
+    /// One end.
+    pub a: [f64; 2],
+    /// The other end.
+    pub b: [f64; 2],
+    /// Water pressure on both faces (Pa, positive in compression).
+    #[serde(default)]
+    pub pressure: f64,
+}
+
+/// The state before the first stage.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Uniform in-plane stress [σxx, σyy, σxy] of every solid particle (σzz = ν(σxx + σyy)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress: Option<[f64; 3]>,
+    /// Initial velocities by shape.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub velocity: Vec<VelocitySpec>,
+}
+
+/// An initial velocity in a shape.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VelocitySpec {
+    /// Where.
+    pub shape: Shape,
+    /// Velocity (m/s).
+    pub velocity: [f64; 2],
+}
+
+/// One stage: actions on regions (paper §4.2, birth and death), then relaxation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    /// Name.
+    pub name: String,
+    /// What changes at the start of the stage.
+    #[serde(default)]
+    pub actions: Vec<StageAction>,
+}
+
+/// A change at the start of a stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "action", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum StageAction {
+    /// Death: the region's solid particles become voids carrying `stress` [σxx, σyy, σxy]
+    /// (a fictitious support; [0, 0, 0] is free).
+    Excavate {
+        /// Region name.
+        region: String,
+        /// Carried stress.
+        #[serde(default)]
+        stress: [f64; 3],
+    },
+    /// Birth: the region's particles become solid of `material`, stress-free and at rest.
+    Activate {
+        /// Region name.
+        region: String,
+        /// Material name.
+        material: String,
+    },
+    /// The region's voids carry water at `pressure` (Pa, positive in compression).
+    Pressurize {
+        /// Region name.
+        region: String,
+        /// Pressure.
+        pressure: f64,
+    },
+}
+
+/// Damping of the dynamic relaxation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Damping {
+    /// Kinetic damping: all velocities are zeroed at each peak of the kinetic energy.
+    Kinetic,
+    /// Viscous damping a −= c v with c = `damping_ratio` · 2 ω, ω the lowest active frequency
+    /// estimated every step by the Rayleigh quotient (adaptive dynamic relaxation, Underwood 1983).
+    Viscous,
+    /// No damping (dynamic runs).
+    None,
+}
+
+/// How the in-situ stress is established.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InSitu {
+    /// Every particle starts at σ0 with matching edge tractions: exact equilibrium.
+    Initial,
+    /// The paper's §5.3 schedule: edge tractions ramped over 1000 steps, held 3000.
+    Ramp,
+}
+
+/// Quasi-static (each stage relaxed to equilibrium) or dynamic (fixed duration).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Dynamic relaxation of each stage to the residual tolerance.
+    QuasiStatic,
+    /// Explicit dynamics for `duration` seconds per stage, no damping unless set.
+    Dynamic,
+}
+
+/// Numerical settings (every key optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSettings {
+    /// Kernel name (see `iksph kernels`): cubic-spline, wendland-c2, quintic-spline.
+    pub kernel: String,
+    /// Smoothing length over spacing κ = h/dx (the paper uses 1).
+    pub kappa: f64,
+    /// Kernel-gradient correction (Bonet–Lok / Randles–Libersky) of the velocity gradient.
+    pub correction: bool,
+    /// Courant number of dt = CFL h / (c_p + |v|max).
+    pub cfl: f64,
+    /// Monaghan artificial viscosity α.
+    pub viscosity_alpha: f64,
+    /// Monaghan artificial viscosity β.
+    pub viscosity_beta: f64,
+    /// Gray–Monaghan–Swift artificial stress ε (0 = off).
+    pub artificial_stress: f64,
+    /// Integrate the energy equation (needed only when a material has Γ > 0).
+    pub energy: bool,
+    /// Quasi-static or dynamic.
+    pub mode: Mode,
+    /// Duration of each stage in dynamic mode (s).
+    pub duration: f64,
+    /// Damping of the relaxation.
+    pub damping: Damping,
+    /// Fraction of critical damping of the lowest mode (viscous damping).
+    pub damping_ratio: f64,
+    /// Relative residual force at which a stage is in equilibrium.
+    pub tolerance: f64,
+    /// Step limit per stage.
+    pub max_steps: u64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// In-situ stress: initial state or the paper's ramp.
+    pub in_situ: InSitu,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            kernel: "cubic-spline".into(),
+            kappa: 1.3,
+            correction: true,
+            cfl: 0.3,
+            viscosity_alpha: 0.0,
+            viscosity_beta: 0.0,
+            artificial_stress: 0.0,
+            energy: false,
+            mode: Mode::QuasiStatic,
+            duration: 0.0,
+            damping: Damping::Viscous,
+            damping_ratio: 1.0,
+            tolerance: 1e-4,
+            max_steps: 200_000,
+            threads: 0,
+            in_situ: InSitu::Initial,
+        }
+    }
+}
+
+impl SolverSettings {
+    fn check(&self) -> Result<(), String> {
+        if crate::kernel::kernel_by_name(&self.kernel).is_none() {
+            return Err(format!(
+                "solver.kernel = \"{}\" is not a kernel; known: {}",
+                self.kernel,
+                crate::kernel::kernel_names().join(", ")
+            ));
+        }
+        let positive = [("kappa", self.kappa), ("cfl", self.cfl), ("tolerance", self.tolerance)];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("solver.{k} = {v} must be positive"));
+            }
+        }
+        if self.cfl > 1.0 {
+            return Err(format!("solver.cfl = {} must not exceed 1", self.cfl));
+        }
+        for (k, v) in [
+            ("viscosity_alpha", self.viscosity_alpha),
+            ("viscosity_beta", self.viscosity_beta),
+            ("artificial_stress", self.artificial_stress),
+            ("damping_ratio", self.damping_ratio),
+            ("duration", self.duration),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("solver.{k} = {v} must be non-negative"));
+            }
+        }
+        if self.max_steps == 0 {
+            return Err("solver.max_steps = 0 must be positive".into());
+        }
+        if self.mode == Mode::Dynamic && self.duration <= 0.0 {
+            return Err(format!("solver.duration = {} must be positive in dynamic mode", self.duration));
+        }
+        Ok(())
+    }
+}
+
+/// Snapshot and history output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Write a VTU snapshot at the end of every stage (and of the initial state).
+    pub stage_snapshots: bool,
+    /// Also write a snapshot every this many steps (0 = never).
+    pub snapshot_every: u64,
+    /// Write a history row every this many steps.
+    pub history_every: u64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self { stage_snapshots: true, snapshot_every: 0, history_every: 100 }
+    }
+}
+
+/// A scene error: the message names the key and the value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError(pub String);
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+impl Scene {
+    /// Parses a scene from TOML text, applies `key=value` overrides (dotted keys,
+    /// values in TOML syntax, bare words taken as strings) and validates it.
+    pub fn from_toml(text: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+        let mut value: toml::Table = toml::from_str(text).map_err(|e| SceneError(format!("scene: {e}")))?;
+        for o in overrides {
+            apply_override(&mut value, o)?;
+        }
+        let scene: Scene = value
+            .try_into()
+            .map_err(|e: toml::de::Error| SceneError(format!("scene: {}", e.message())))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene serialises to TOML")
+    }
+
+    /// Checks everything that deserialisation cannot.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let e = SceneError;
+        if self.name.trim().is_empty() {
+            return Err(e("name = \"\" must not be empty".into()));
+        }
+        let d = self.domain;
+        for (k, v) in [("width", d.width), ("height", d.height), ("dx", d.dx)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(e(format!("domain.{k} = {v} must be positive")));
+            }
+        }
+        for (k, v) in [("width", d.width), ("height", d.height)] {
+            let n = (v / d.dx).round();
+            if n < 4.0 || (n * d.dx - v).abs() > 1e-9 * v {
+                return Err(e(format!("domain.dx = {} must divide domain.{k} = {v} into at least 4 cells", d.dx)));
+            }
+        }
+        if d.width / d.dx * d.height / d.dx > 2.0e7 {
+            return Err(e(format!("domain.dx = {} gives more than 20 million particles", d.dx)));
+        }
+        self.solver.check().map_err(e)?;
+        for (name, m) in &self.materials {
+            m.validate(name).map_err(e)?;
+        }
+        match &self.case {
+            Some(case) => {
+                if !self.regions.is_empty() || self.boundary.is_some() || !self.cracks.is_empty() || !self.stages.is_empty() {
+                    return Err(e(format!(
+                        "case.kind = \"{}\" generates regions, boundary, cracks and stages; remove those tables or the case",
+                        case.kind_name()
+                    )));
+                }
+                case.validate(self).map_err(e)?;
+            }
+            None => {
+                if self.regions.is_empty() {
+                    return Err(e("regions: a scene without a case needs at least one region".into()));
+                }
+                if self.boundary.is_none() {
+                    return Err(e("boundary: a scene without a case needs [boundary] with left, right, bottom, top".into()));
+                }
+            }
+        }
+        let half = [d.width / 2.0, d.height / 2.0];
+        for (k, r) in self.regions.iter().enumerate() {
+            if let Some(m) = &r.material
+                && !self.materials.contains_key(m)
+            {
+                return Err(e(format!("regions[{k}].material = \"{m}\" is not in [materials]")));
+            }
+            if let Some(s) = &r.shape {
+                s.validate().map_err(|m| e(format!("regions[{k}].shape: {m}")))?;
+                check_inside(s, half).map_err(|m| e(format!("regions[{k}].shape: {m}")))?;
+            }
+            if !(r.pressure.is_finite()) {
+                return Err(e(format!("regions[{k}].pressure = {} must be finite", r.pressure)));
+            }
+        }
+        for (k, c) in self.cracks.iter().enumerate() {
+            for p in [c.a, c.b] {
+                if p[0].abs() >= half[0] || p[1].abs() >= half[1] {
+                    return Err(e(format!("cracks[{k}]: end {p:?} lies outside the domain")));
+                }
+            }
+            if c.a == c.b {
+                return Err(e(format!("cracks[{k}]: a = b = {:?} has zero length", c.a)));
+            }
+        }
+        let names: Vec<&str> = self.regions.iter().map(|r| r.name.as_str()).collect();
+        for (k, s) in self.stages.iter().enumerate() {
+            for a in &s.actions {
+                let (region, material) = match a {
+                    StageAction::Excavate { region, .. } | StageAction::Pressurize { region, .. } => (region, None),
+                    StageAction::Activate { region, material } => (region, Some(material)),
+                };
+                if !names.contains(&region.as_str()) {
+                    return Err(e(format!("stages[{k}].actions: region = \"{region}\" is not a region")));
+                }
+                if let Some(m) = material
+                    && !self.materials.contains_key(m)
+                {
+                    return Err(e(format!("stages[{k}].actions: material = \"{m}\" is not in [materials]")));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_inside(s: &Shape, half: [f64; 2]) -> Result<(), String> {
+    if matches!(s, Shape::Rectangle { .. }) {
+        return Ok(()); // rectangles may cover the whole model
+    }
+    let (lo, hi) = s.bounding_box();
+    if lo[0] < -half[0] - 1e-12 || lo[1] < -half[1] - 1e-12 || hi[0] > half[0] + 1e-12 || hi[1] > half[1] + 1e-12 {
+        return Err(format!("extends to {lo:?}..{hi:?}, outside the domain ±{half:?}"));
+    }
+    Ok(())
+}
+
+/// Applies one `key=value` override to a parsed TOML table.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SceneError> {
+    let Some((key, raw)) = assignment.split_once('=') else {
+        return Err(SceneError(format!("--set {assignment}: expected key=value")));
+    };
+    let key = key.trim();
+    let raw = raw.trim();
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for (n, part) in parts.iter().enumerate() {
+        if part.is_empty() {
+            return Err(SceneError(format!("--set {assignment}: empty key segment")));
+        }
+        if n + 1 == parts.len() {
+            cur.insert(part.to_string(), value);
+            return Ok(());
+        }
+        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| SceneError(format!("--set {assignment}: {part} is not a table")))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "block"
+[domain]
+width = 1.0
+height = 1.0
+dx = 0.1
+[materials.block]
+E = 10e9
+nu = 0.25
+rho = 2500
+[[regions]]
+name = "block"
+material = "block"
+[boundary]
+left = { type = "roller" }
+right = { type = "traction", traction = [-1e6, 0] }
+bottom = { type = "roller" }
+top = { type = "traction", traction = [0, -1e6] }
+"#;
+
+    #[test]
+    fn minimal_scene_parses() {
+        let s = Scene::from_toml(MINIMAL, &[]).unwrap();
+        assert_eq!(s.solver.kernel, "cubic-spline");
+        assert_eq!(s.regions.len(), 1);
+    }
+
+    #[test]
+    fn overrides_reach_nested_keys() {
+        let s = Scene::from_toml(MINIMAL, &["solver.kappa=1.0".into(), "solver.kernel=wendland-c2".into()]).unwrap();
+        assert_eq!(s.solver.kappa, 1.0);
+        assert_eq!(s.solver.kernel, "wendland-c2");
+    }
+
+    #[test]
+    fn errors_name_the_key_and_value() {
+        let bad = |o: &str| Scene::from_toml(MINIMAL, &[o.to_string()]).unwrap_err().0;
+        assert!(bad("materials.block.nu=0.5").contains("materials.block.nu = 0.5"));
+        assert!(bad("domain.dx=-0.1").contains("domain.dx = -0.1"));
+        assert!(bad("domain.dx=0.3").contains("domain.dx = 0.3"));
+        assert!(bad("materials.block.E=0").contains("materials.block.E = 0"));
+        assert!(bad("solver.kernel=gauss").contains("solver.kernel = \"gauss\""));
+        let unknown = bad("solver.kapa=1.0");
+        assert!(unknown.contains("kapa"), "{unknown}");
+    }
+
+    #[test]
+    fn round_trip_through_toml() {
+        let s = Scene::from_toml(MINIMAL, &[]).unwrap();
+        let again = Scene::from_toml(&s.to_toml(), &[]).unwrap();
+        assert_eq!(s, again);
+    }
+}

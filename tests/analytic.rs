@@ -1,0 +1,153 @@
+//! Verification against exact solutions (cases.md "Analytic anchors"): the patch
+//! test, the lined circular tunnel and Kirsch. Measured errors and their bounds
+//! (measured value + stated margin) are kept in `reference/analytic.toml`.
+
+use iksph::builtin;
+use iksph::model::Model;
+use iksph::particles::Phase;
+use iksph::scene::Scene;
+use iksph::solver::{Silent, Simulation};
+use iksph::stress::Stress;
+
+fn run(name: &str, overrides: &[&str]) -> Simulation {
+    let text = builtin::scene_text(name).expect("built-in scene");
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(text, &overrides).expect("valid scene");
+    let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+    sim.run(&mut Silent).expect("converges");
+    sim
+}
+
+fn reference() -> toml::Table {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/reference/analytic.toml"))
+        .expect("reference/analytic.toml");
+    toml::from_str(&text).expect("valid TOML")
+}
+
+fn bound(table: &toml::Table, path: &str) -> f64 {
+    let mut v = table.get(path.split('.').next().unwrap()).expect(path);
+    for part in path.split('.').skip(1) {
+        let next = match part.parse::<usize>() {
+            Ok(k) => v.get(k),
+            Err(_) => v.get(part),
+        };
+        v = next.unwrap_or_else(|| panic!("reference/analytic.toml has no {path}"));
+    }
+    v.as_float().unwrap_or_else(|| panic!("{path} is not a number"))
+}
+
+/// Polar components (σ_rr, σ_θθ) of a stress about the origin at point x.
+fn polar(s: &Stress, x: [f64; 2]) -> (f64, f64) {
+    let r = x[0].hypot(x[1]);
+    let (c, sn) = (x[0] / r, x[1] / r);
+    (c * c * s.xx + 2.0 * c * sn * s.xy + sn * sn * s.yy, sn * sn * s.xx - 2.0 * c * sn * s.xy + c * c * s.yy)
+}
+
+/// Relative L2 error of (σ_rr, σ_θθ) over the solid particles selected by `keep(r)`.
+fn polar_error(sim: &Simulation, keep: &dyn Fn(f64) -> bool) -> f64 {
+    let exact = sim.model.exact.as_ref().expect("exact solution");
+    let p = &sim.model.particles;
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..p.len() {
+        let x = p.reference[i];
+        if p.phase[i] != Phase::Solid || !keep(x[0].hypot(x[1])) {
+            continue;
+        }
+        let (a, b) = polar(&p.stress[i], x);
+        let (ea, eb) = polar(&exact(x), x);
+        num += (a - ea).powi(2) + (b - eb).powi(2);
+        den += ea * ea + eb * eb;
+    }
+    (num / den).sqrt()
+}
+
+#[test]
+fn patch_test_is_uniform_in_every_particle() {
+    let sim = run("patch-test", &[]);
+    let p = &sim.model.particles;
+    let worst = (0..p.len())
+        .map(|i| {
+            let s = p.stress[i];
+            ((s.xx + 1e6).abs().max((s.yy + 2e6).abs()).max(s.xy.abs())) / 2e6
+        })
+        .fold(0.0, f64::max);
+    println!("patch test: largest deviation {:.3e} of |σ_yy| (edges included)", worst);
+    assert!(worst <= 0.005, "issue 2: uniform to within 0.5 % in every particle; got {worst:.3e}");
+    assert!(worst <= bound(&reference(), "patch.max_relative_deviation_bound"));
+}
+
+#[test]
+fn patch_test_without_correction_is_worse() {
+    let sim = run("patch-test", &["solver.correction=false"]);
+    let p = &sim.model.particles;
+    let worst = (0..p.len())
+        .map(|i| ((p.stress[i].yy + 2e6).abs()).max((p.stress[i].xx + 1e6).abs()) / 2e6)
+        .fold(0.0, f64::max);
+    println!("patch test without kernel-gradient correction: largest deviation {worst:.3e}");
+    assert!(worst >= bound(&reference(), "patch.without_correction_lower_bound"));
+}
+
+/// Lined circular tunnel: lining a = 2.45, b = 3.05 m, rock III, p = 1 MPa, exact tractions on
+/// the edges of a 12 m model. Errors over the lining (a < r < b) and the rock ring b < r < 2b.
+#[test]
+fn lined_circular_converges_to_the_exact_solution() {
+    let reference = reference();
+    let mut previous = f64::INFINITY;
+    for (k, dx) in ["0.2", "0.1", "0.05"].iter().enumerate() {
+        let sim = run("lined-circular", &[&format!("domain.dx={dx}")]);
+        let h = sim.model.smoothing_length;
+        let all = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
+        let lining = polar_error(&sim, &|r| r > 2.45 && r < 3.05);
+        let rock = polar_error(&sim, &|r| r > 3.05 && r < 6.1);
+        let away = polar_error(&sim, &|r| r > 2.45 && r < 6.1 && (r - 3.05).abs() > h);
+        println!(
+            "lined-circular dx = {dx}: relative L2 error all {all:.4}, lining {lining:.4}, rock {rock:.4}, \
+             beyond h = {h:.3} m of the rock-lining interface {away:.4}"
+        );
+        assert!(all < previous, "error must decrease with refinement");
+        previous = all;
+        assert!(all <= bound(&reference, &format!("lined_circular.all_bound.{k}")));
+        assert!(away <= bound(&reference, &format!("lined_circular.away_from_interface_bound.{k}")));
+        if k == 2 {
+            assert!(away <= 0.05, "issue 2: at most 5 % at the finest CI resolution");
+        }
+    }
+}
+
+/// Kirsch: hole radius 3.05 m, far field σx = −1 MPa, σy = −2 MPa, exact edge tractions.
+/// The hoop stress of the particles nearest the hole (the first solid ring, r < a + dx).
+#[test]
+fn kirsch_hoop_stress_at_the_hole() {
+    let reference = reference();
+    for (k, dx) in ["0.1", "0.05"].iter().enumerate() {
+        let sim = run("kirsch", &[&format!("domain.dx={dx}")]);
+        let exact = sim.model.exact.as_ref().unwrap();
+        let p = &sim.model.particles;
+        let d: f64 = dx.parse().unwrap();
+        let (mut num, mut den, mut worst) = (0.0, 0.0, 0.0f64);
+        let mut count = 0;
+        for i in 0..p.len() {
+            let x = p.reference[i];
+            let r = x[0].hypot(x[1]);
+            if p.phase[i] != Phase::Solid || r > 3.05 + d {
+                continue;
+            }
+            let (_, t) = polar(&p.stress[i], x);
+            let (_, et) = polar(&exact(x), x);
+            num += (t - et).powi(2);
+            den += et * et;
+            worst = worst.max((t - et).abs() / 5e6);
+            count += 1;
+        }
+        let rel = (num / den).sqrt();
+        println!(
+            "kirsch dx = {dx}: {count} particles nearest the hole, hoop stress relative L2 error {rel:.4}, \
+             largest error {worst:.4} of the peak |σθ| = 5 MPa; field error (r < 6.1) {:.4}",
+            polar_error(&sim, &|r| r < 6.1)
+        );
+        assert!(rel <= bound(&reference, &format!("kirsch.hoop_bound.{k}")));
+        if k == 1 {
+            assert!(rel <= 0.05, "issue 2: within 5 % at the finest CI resolution");
+        }
+    }
+}

@@ -1,0 +1,83 @@
+//! The `iksph` command line: listing and showing scenes, running one, and bad
+//! input (a clear message naming the key and the value, exit code 2, no output).
+
+use std::process::Command;
+
+fn iksph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_iksph"))
+}
+
+#[test]
+fn scenes_are_listed_and_shown() {
+    let out = iksph().arg("scenes").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for name in ["lined-circular", "kirsch", "crack-block", "lined-tunnel", "patch-test"] {
+        assert!(text.contains(name), "{name} missing from `iksph scenes`");
+    }
+    let out = iksph().args(["scene", "show", "kirsch"]).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8(out.stdout).unwrap().contains("kind = \"kirsch\""));
+}
+
+#[test]
+fn a_run_writes_snapshots_history_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let status = iksph()
+        .args(["run", "patch-test", "--quiet", "--set", "domain.dx=0.1", "--out"])
+        .arg(&out_dir)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for f in ["history.csv", "summary.json", "patch-test.pvd", "patch-test_000_initial.vtu", "patch-test_001_load.vtu"] {
+        assert!(out_dir.join(f).is_file(), "{f} missing");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["particles"], 100);
+    assert!(summary["residual"].as_f64().unwrap() <= 1e-6);
+    assert!(summary["modules_active"].as_array().unwrap().iter().any(|m| m == "kernel-gradient correction"));
+    let history = std::fs::read_to_string(out_dir.join("history.csv")).unwrap();
+    assert!(history.starts_with("step,time,stage,kinetic_energy,residual,load"));
+}
+
+fn bad(args: &[&str], expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("never");
+    let out = iksph().args(args).arg("--out").arg(&out_dir).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    for e in expected {
+        assert!(err.contains(e), "{args:?}: message {err:?} lacks {e:?}");
+    }
+    assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "one message: {err}");
+    assert!(!out_dir.exists(), "no output directory after bad input");
+}
+
+#[test]
+fn bad_input_is_refused_with_exit_code_2() {
+    bad(&["run", "patch-test", "--set", "materials.block.nu=0.5"], &["materials.block.nu = 0.5"]);
+    bad(&["run", "patch-test", "--set", "domain.dx=-1"], &["domain.dx = -1"]);
+    bad(&["run", "patch-test", "--set", "materials.block.E=0"], &["materials.block.E = 0"]);
+    bad(&["run", "patch-test", "--set", "solver.kapa=1"], &["kapa"]);
+    bad(&["run", "lined-circular", "--set", "case.lining_thickness=4"], &["case.lining_thickness = 4"]);
+    bad(&["run", "lined-tunnel", "--set", "case.lining_thickness=3.5"], &["case.lining_thickness = 3.5"]);
+    bad(&["run", "kirsch", "--set", "case.radius=7"], &["case.radius = 7"]);
+    bad(&["run", "no-such-scene"], &["no-such-scene"]);
+}
+
+#[test]
+fn a_step_limit_stops_the_run_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = iksph()
+        .args(["run", "patch-test", "--quiet", "--set", "solver.max_steps=5", "--out"])
+        .arg(dir.path().join("r"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("solver.max_steps = 5"), "{err}");
+    let summary = std::fs::read_to_string(dir.path().join("r/summary.json")).unwrap();
+    assert!(summary.contains("step limit"));
+}
