@@ -109,7 +109,7 @@ fn lined_circular_converges_to_the_exact_solution() {
         assert!(all <= bound(&reference, &format!("lined_circular.all_bound.{k}")));
         assert!(away <= bound(&reference, &format!("lined_circular.away_from_interface_bound.{k}")));
         if k == 2 {
-            assert!(away <= 0.05, "issue 2: at most 5 % at the finest CI resolution");
+            assert!(all <= 0.05, "issue 2: at most 5 % at the finest CI resolution");
         }
     }
 }
