@@ -249,7 +249,7 @@ pub fn run_sweep(case: &str, levels: &[f64], overrides: &[String], out: &Path, q
         }
         reset_peak_memory();
         let particles = ((sc.domain.width / sc.domain.dx).round() * (sc.domain.height / sc.domain.dx).round()) as usize;
-        let row = match verify::run_sph(&sc) {
+        let row = match verify::run_sph(&sc, !quiet) {
             Ok(state) => {
                 let cmp = verify::compare(&state, &fem, &probe_list);
                 let m = verify::case_metrics(case, &state, &fem, &cmp);

@@ -335,8 +335,29 @@ pub struct SphState {
     pub threads: usize,
 }
 
-/// Runs the SPH scene to equilibrium (all stages).
-pub fn run_sph(scene: &Scene) -> Result<SphState, VerifyError> {
+/// Progress on stderr: each stage's end, and the residual every ~20 s.
+struct Progress {
+    last: Instant,
+    stage: String,
+}
+
+impl crate::solver::Observer for Progress {
+    fn stage_started(&mut self, sim: &Simulation, stage: usize) {
+        self.stage = sim.model.stages[stage].name.clone();
+    }
+    fn step_done(&mut self, _sim: &Simulation, r: &crate::solver::StepReport) {
+        if self.last.elapsed().as_secs_f64() > 20.0 {
+            eprintln!("  SPH stage {}: step {}, residual {:.2e}", self.stage, r.step, r.residual);
+            self.last = Instant::now();
+        }
+    }
+    fn stage_finished(&mut self, _sim: &Simulation, s: &StageSummary) {
+        eprintln!("  SPH stage {}: {} steps, residual {:.2e}, {:.1} s", s.name, s.steps, s.residual, s.wall_time_s);
+    }
+}
+
+/// Runs the SPH scene to equilibrium (all stages); `progress` prints on stderr.
+pub fn run_sph(scene: &Scene, progress: bool) -> Result<SphState, VerifyError> {
     let started = Instant::now();
     let model = Model::build(scene).map_err(VerifyError::Input)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -345,7 +366,12 @@ pub fn run_sph(scene: &Scene) -> Result<SphState, VerifyError> {
         .map_err(|e| VerifyError::Input(format!("solver.threads = {}: {e}", scene.solver.threads)))?;
     pool.install(|| {
         let mut sim = Simulation::new(model);
-        let stages = sim.run(&mut Silent).map_err(|e| VerifyError::Sph(e.to_string()))?;
+        let result = if progress {
+            sim.run(&mut Progress { last: Instant::now(), stage: String::new() })
+        } else {
+            sim.run(&mut Silent)
+        };
+        let stages = result.map_err(|e| VerifyError::Sph(e.to_string()))?;
         let p = &sim.model.particles;
         let n = p.len();
         Ok(SphState {
@@ -820,7 +846,7 @@ pub fn run_case(case: &str, opts: &VerifyOptions, dir: &Path) -> Result<CaseResu
     say("FEM reference ...");
     let fem = solve_fem(&scene, &points, dir)?;
     say(&format!("FEM done in {:.1} s; SPH dx = {} ({}) ...", fem.wall_s, scene.domain.dx, scene.solver.kernel));
-    let sph = run_sph(&scene)?;
+    let sph = run_sph(&scene, !opts.quiet)?;
     say(&format!("SPH done: {} steps in {:.1} s", sph.steps, sph.wall_s));
     let comparison = compare(&sph, &fem, &probe_list);
     let metrics = case_metrics(case, &sph, &fem, &comparison);
