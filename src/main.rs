@@ -47,6 +47,44 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Cross-check SPH against the FEniCSx reference on common probes and write a report
+    /// (default cases: crack-block and lined-tunnel; `all` adds lined-circular and kirsch).
+    Verify {
+        /// Cases to check.
+        cases: Vec<String>,
+        /// Particle spacing for every case.
+        #[arg(long)]
+        dx: Option<f64>,
+        /// Kernel for every case.
+        #[arg(long)]
+        kernel: Option<String>,
+        /// Further scene overrides (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Report directory.
+        #[arg(long, default_value = "reports/latest")]
+        out: PathBuf,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Sweep resolution, kernel, correction, κ, CFL and tolerance against the FEM reference.
+    Converge {
+        /// The case.
+        case: String,
+        /// Resolutions (default: the case's levels).
+        #[arg(long, value_delimiter = ',')]
+        dx: Vec<f64>,
+        /// Further scene overrides (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output directory.
+        #[arg(long, default_value = "reports/converge")]
+        out: PathBuf,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -86,6 +124,12 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Run { scene, out, set, quiet } => run(&scene, out, &set, quiet),
+        Command::Verify { cases, dx, kernel, set, out, quiet } => {
+            iksph::verify::verify_command(&cases, dx, kernel, &set, &out, quiet)
+        }
+        Command::Converge { case, dx, set, out, quiet } => {
+            iksph::converge::converge_command(&case, &dx, &set, &out, quiet)
+        }
     }
 }
 

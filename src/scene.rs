@@ -178,6 +178,21 @@ pub enum InSitu {
     Ramp,
 }
 
+/// Kinematics of the stress update.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kinematics {
+    /// Kernel gradients, correction and volumes of the configuration at the last
+    /// neighbour rebuild (a particle moved 0.1 dx) or stage change, and the Jaumann spin
+    /// terms dropped: the small-strain linear elasticity of the FEM reference. Without this,
+    /// a pre-stress of tens of MPa drives the near zero-energy rotation modes unstable
+    /// through the geometric and spin terms.
+    SmallStrain,
+    /// Fully updated Lagrangian: kernels and volumes at the current positions every step,
+    /// the full Jaumann rate (paper eqs. 5–7).
+    Updated,
+}
+
 /// Quasi-static (each stage relaxed to equilibrium) or dynamic (fixed duration).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -198,6 +213,8 @@ pub struct SolverSettings {
     pub kappa: f64,
     /// Kernel-gradient correction (Bonet–Lok / Randles–Libersky) of the velocity gradient.
     pub correction: bool,
+    /// Small-strain or fully updated-Lagrangian kinematics.
+    pub kinematics: Kinematics,
     /// Courant number of dt = CFL h / (c_p + |v|max).
     pub cfl: f64,
     /// Monaghan artificial viscosity α.
@@ -232,6 +249,7 @@ impl Default for SolverSettings {
             kernel: "cubic-spline".into(),
             kappa: 1.3,
             correction: true,
+            kinematics: Kinematics::SmallStrain,
             cfl: 0.3,
             viscosity_alpha: 0.0,
             viscosity_beta: 0.0,

@@ -24,7 +24,7 @@ use crate::material::mie_gruneisen_pressure;
 use crate::model::Model;
 use crate::neighbours::{NeighbourList, RebuildPolicy, cell_list};
 use crate::particles::Phase;
-use crate::scene::{Damping, InSitu, Mode};
+use crate::scene::{Damping, InSitu, Kinematics, Mode};
 use crate::stress::{Stress, deviatoric_stress_rate, stress_power};
 
 /// Steps of the paper's in-situ load ramp (§5.3).
@@ -164,6 +164,8 @@ pub struct Simulation {
     point_states: Vec<PointState>,
     /// Kernel gradient ∇_i W_ij and value W_ij of every neighbour pair (CSR order).
     pair_kernel: Vec<([f64; 2], f64)>,
+    /// Positions at which `pair_kernel` was evaluated (the kernel configuration).
+    kernel_points: Vec<[f64; 2]>,
     /// Corrected velocity gradient of each particle at the last step.
     pub velocity_gradient: Vec<[[f64; 2]; 2]>,
     /// Kernel-gradient correction matrix L_i of each particle (identity when off).
@@ -250,6 +252,7 @@ impl Simulation {
             ghost_states: Vec::new(),
             point_states: Vec::new(),
             pair_kernel: Vec::new(),
+            kernel_points: Vec::new(),
             velocity_gradient: vec![[[0.0; 2]; 2]; n],
             correction: vec![IDENTITY; n],
             load: vec![Stress::ZERO; n],
@@ -292,15 +295,17 @@ impl Simulation {
         self.points.extend_from_slice(&p.position);
         self.points.extend(self.ghost_states.iter().map(|g| g.position));
         self.point_states.clear();
+        let current_volumes = self.model.scene.solver.kinematics == Kinematics::Updated;
         self.point_states.extend((0..p.len()).map(|j| {
             let solid = p.phase[j] == Phase::Solid;
-            let volume = if solid { p.mass[j] / p.density[j] } else { p.volume[j] };
+            // with kernels of the last configuration, volumes are that configuration's too
+            let volume = if solid && current_volumes { p.mass[j] / p.density[j] } else { p.volume[j] };
             PointState { solid, velocity: p.velocity[j], stress: p.stress[j], volume, density: p.density[j] }
         }));
         let dx2 = self.model.lattice.dx.powi(2);
         for (g, gs) in self.model.ghosts.iter().zip(&self.ghost_states) {
             let (volume, density) = match g.source {
-                Some(s) if gs.solid => (p.mass[s] / p.density[s], p.density[s]),
+                Some(s) if gs.solid => (self.point_states[s].volume, p.density[s]),
                 _ => (dx2, 0.0),
             };
             self.point_states.push(PointState { solid: gs.solid, velocity: gs.velocity, stress: gs.stress, volume, density });
@@ -312,6 +317,7 @@ impl Simulation {
         let mut cache = std::mem::take(&mut self.pair_kernel);
         let h = self.model.smoothing_length;
         let kernel = self.model.kernel;
+        self.kernel_points.clone_from(&self.points);
         let points = &self.points;
         let nl = &self.neighbours;
         cache.clear();
@@ -383,7 +389,7 @@ impl Simulation {
                 if p.phase[i] != Phase::Solid {
                     return ([[0.0; 2]; 2], IDENTITY, Stress::ZERO, 0.0);
                 }
-                let xi = this.points[i];
+                let xi = this.kernel_points[i];
                 let vi = p.velocity[i];
                 let mut m = [[0.0; 2]; 2];
                 let mut g_raw = [[0.0; 2]; 2];
@@ -404,7 +410,7 @@ impl Simulation {
                         carried_weight += w;
                         continue;
                     }
-                    let (xj, vj, vol) = (this.points[j], pj.velocity, pj.volume);
+                    let (xj, vj, vol) = (this.kernel_points[j], pj.velocity, pj.volume);
                     for a in 0..2 {
                         for b in 0..2 {
                             m[a][b] += vol * g[a] * (xj[b] - xi[b]);
@@ -467,6 +473,7 @@ impl Simulation {
     /// Density, pressure and deviatoric stress update of the solids over dt.
     fn update_stress(&mut self, dt: f64) {
         let energy = self.model.scene.solver.energy;
+        let spin = self.model.scene.solver.kinematics == Kinematics::Updated;
         let materials = &self.model.materials;
         let grads = &self.velocity_gradient;
         let p = &mut self.model.particles;
@@ -480,7 +487,7 @@ impl Simulation {
                 let g = grads[i];
                 let div = g[0][0] + g[1][1];
                 let rho = p.density[i] * (1.0 - dt * div);
-                let tau = p.deviatoric[i].add(deviatoric_stress_rate(&p.deviatoric[i], g, p.shear_modulus[i]).scale(dt));
+                let tau = p.deviatoric[i].add(deviatoric_stress_rate(&p.deviatoric[i], g, p.shear_modulus[i], spin).scale(dt));
                 let mut e = p.energy[i];
                 if energy {
                     e += dt * stress_power(&p.stress[i], g) / p.density[i];
@@ -535,7 +542,7 @@ impl Simulation {
                 let vi = p.velocity[i];
                 let si = p.stress[i];
                 let li = this.correction[i];
-                let vol_i = p.mass[i] / p.density[i];
+                let vol_i = this.point_states[i].volume;
                 let ci = ((p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]) / p.density[i]).sqrt();
                 let mut f = [0.0; 2];
                 let mut deficiency = [0.0; 2];
@@ -601,7 +608,18 @@ impl Simulation {
             .map(|i| p.velocity[i][0].hypot(p.velocity[i][1]))
             .fold(0.0, f64::max);
         let c = self.model.max_wave_speed();
-        if c + vmax > 0.0 { self.model.scene.solver.cfl * self.model.smoothing_length / (c + vmax) } else { 0.0 }
+        // The correction scales the strain of a particle with a one-sided neighbourhood by
+        // up to ‖L_i‖, and its wave speed with it: beyond ‖L‖ = 2 (free corners) the step shrinks.
+        let amplification = (0..p.len())
+            .filter(|&i| p.phase[i] == Phase::Solid)
+            .map(|i| spectral_norm(self.correction[i]))
+            .fold(2.0, f64::max)
+            / 2.0;
+        if c + vmax > 0.0 {
+            self.model.scene.solver.cfl * self.model.smoothing_length / ((c + vmax) * amplification)
+        } else {
+            0.0
+        }
     }
 
     /// Kinetic energy of the solids (J/m).
@@ -649,10 +667,13 @@ impl Simulation {
             }
         }
         self.refresh_points();
-        if self.rebuild.needs_rebuild(&self.points) {
+        let rebuilt = self.rebuild.needs_rebuild(&self.points);
+        if rebuilt {
             self.rebuild_neighbours();
         }
-        self.compute_pair_kernel();
+        if rebuilt || self.model.scene.solver.kinematics == Kinematics::Updated {
+            self.compute_pair_kernel();
+        }
         self.compute_velocity_gradients();
         self.update_stress(dt);
         self.refresh_points();
@@ -868,6 +889,13 @@ impl Simulation {
         let d = self.model.scene.domain;
         std::f64::consts::PI * cs / d.width.max(d.height)
     }
+}
+
+/// Largest singular value of a 2×2 matrix.
+fn spectral_norm(m: [[f64; 2]; 2]) -> f64 {
+    let frob2 = m[0][0].powi(2) + m[0][1].powi(2) + m[1][0].powi(2) + m[1][1].powi(2);
+    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    (0.5 * (frob2 + (frob2 * frob2 - 4.0 * det * det).max(0.0).sqrt())).sqrt()
 }
 
 fn dynamic_mode(s: &crate::scene::SolverSettings) -> bool {

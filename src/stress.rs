@@ -92,12 +92,13 @@ impl Stress {
 
 /// Rate of the deviatoric stress by the Jaumann-rate hypoelastic law (paper eqs. 5–7)
 /// in plane strain (ε̇_zz = 0, so τ_zz evolves with −2G ε̇_v/3).
-/// `grad_v[a][b]` = ∂v_a/∂x_b; returns dτ/dt.
-pub fn deviatoric_stress_rate(tau: &Stress, grad_v: [[f64; 2]; 2], shear_modulus: f64) -> Stress {
+/// `grad_v[a][b]` = ∂v_a/∂x_b; with `with_spin` false the rotation terms τΩᵀ + Ωτ are
+/// left out (small-strain kinematics); returns dτ/dt.
+pub fn deviatoric_stress_rate(tau: &Stress, grad_v: [[f64; 2]; 2], shear_modulus: f64, with_spin: bool) -> Stress {
     let exx = grad_v[0][0];
     let eyy = grad_v[1][1];
     let exy = 0.5 * (grad_v[0][1] + grad_v[1][0]);
-    let spin = 0.5 * (grad_v[0][1] - grad_v[1][0]);
+    let spin = if with_spin { 0.5 * (grad_v[0][1] - grad_v[1][0]) } else { 0.0 };
     let ev = exx + eyy;
     let g2 = 2.0 * shear_modulus;
     Stress {
@@ -136,7 +137,7 @@ mod tests {
         let k = e / (3.0 * (1.0 - 2.0 * nu));
         let lambda = k - 2.0 / 3.0 * g;
         let eps = 1e-4;
-        let tau = deviatoric_stress_rate(&Stress::ZERO, [[eps, 0.0], [0.0, 0.0]], g);
+        let tau = deviatoric_stress_rate(&Stress::ZERO, [[eps, 0.0], [0.0, 0.0]], g, true);
         let p = -k * eps;
         let sigma = tau.add(Stress::pressure(p));
         assert!((sigma.xx - (lambda + 2.0 * g) * eps).abs() < 1e-3);
@@ -148,7 +149,7 @@ mod tests {
     fn rigid_rotation_rotates_the_deviator() {
         // dτ/dt under pure spin keeps the invariants: d/dt (τ:τ) = 0
         let tau = Stress::new(2.0, -1.0, 0.5, -1.0);
-        let rate = deviatoric_stress_rate(&tau, [[0.0, 0.3], [-0.3, 0.0]], 1.0);
+        let rate = deviatoric_stress_rate(&tau, [[0.0, 0.3], [-0.3, 0.0]], 1.0, true);
         let d = tau.xx * rate.xx + tau.yy * rate.yy + 2.0 * tau.xy * rate.xy + tau.zz * rate.zz;
         assert!(d.abs() < 1e-12);
     }
