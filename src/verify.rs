@@ -428,6 +428,24 @@ impl<'a> SphInterpolator<'a> {
         SphInterpolator { state, by_region, fields }
     }
 
+    /// The nearest solid particle of `region` that sees `p`: its distance and values
+    /// (a diagnostic beside the MLS value: no interpolation at all).
+    pub fn nearest(&self, region: &str, p: [f64; 2]) -> Option<(f64, FieldValues)> {
+        let (idx, pts, grid) = self.by_region.get(region)?;
+        let k = grid
+            .near(p)
+            .into_iter()
+            .filter(|&k| !self.state.cracks.iter().any(|c| segments_cross(p, pts[k as usize], c.a, c.b)))
+            .min_by(|&a, &b| {
+                let da = (pts[a as usize][0] - p[0]).hypot(pts[a as usize][1] - p[1]);
+                let db = (pts[b as usize][0] - p[0]).hypot(pts[b as usize][1] - p[1]);
+                da.total_cmp(&db)
+            })?;
+        let i = idx[k as usize];
+        let q = pts[k as usize];
+        Some(((q[0] - p[0]).hypot(q[1] - p[1]), FieldValues::from_stress(self.state.stress[i], self.state.displacement[i])))
+    }
+
     /// Values at `p` from region `region` and the number of particles in the fit
     /// (`None` where the region has no particles or too few see the probe).
     pub fn at(&self, region: &str, p: [f64; 2]) -> Option<(FieldValues, usize)> {
@@ -558,6 +576,9 @@ pub struct CaseMetrics {
     pub regular: HashMap<String, GroupMetrics>,
     /// Regular probes per set.
     pub sets: Vec<(String, GroupMetrics)>,
+    /// Diagnostic: all regular probes with the SPH value of the nearest particle instead of
+    /// the MLS value (no interpolation; includes the offset of up to ~dx/√2 to the probe).
+    pub regular_nearest_particle: GroupMetrics,
     /// Probes within the exclusion radius of a singular point.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub singular: Option<GroupMetrics>,
@@ -649,14 +670,17 @@ pub struct Comparison {
     pub sph: Vec<Option<(FieldValues, usize)>>,
     /// FEM region and values.
     pub fem: Vec<(String, Option<FieldValues>)>,
+    /// The nearest visible particle of the probe's region: distance and values.
+    pub nearest: Vec<Option<(f64, FieldValues)>>,
 }
 
 /// Interpolates the SPH state to the probes and pairs it with the FEM values.
 pub fn compare(state: &SphState, fem: &FemSolution, probes: &[Probe]) -> Comparison {
     let interp = SphInterpolator::new(state);
     let sph = probes.iter().map(|p| interp.at(&p.region, [p.x, p.y])).collect();
+    let nearest = probes.iter().map(|p| interp.nearest(&p.region, [p.x, p.y])).collect();
     let fem = probes.iter().map(|p| fem.values.get(&p.id).cloned().unwrap_or(("missing".into(), None))).collect();
-    Comparison { probes: probes.to_vec(), sph, fem }
+    Comparison { probes: probes.to_vec(), sph, fem, nearest }
 }
 
 fn crack_opening(state: &SphState, fem: &FemSolution) -> Option<CrackOpening> {
@@ -719,6 +743,15 @@ pub fn case_metrics(case: &str, state: &SphState, fem: &FemSolution, cmp: &Compa
             (s, g)
         })
         .collect();
+    let near_rows: Vec<(&Probe, Option<FieldValues>, Option<FieldValues>)> = cmp
+        .probes
+        .iter()
+        .zip(&cmp.nearest)
+        .zip(&cmp.fem)
+        .filter(|((p, _), _)| p.kind == ProbeKind::Regular)
+        .map(|((p, n), f)| (p, n.map(|v| v.1), f.1))
+        .collect();
+    let regular_nearest_particle = group_metrics(scene, &near_rows);
     let singular_pts = scene.case.as_ref().and_then(probes::singular_points);
     let singular = singular_pts.as_ref().map(|_| group_metrics(scene, &pick(&|p| p.kind == ProbeKind::Singular)));
     let named = rows
@@ -772,6 +805,7 @@ pub fn case_metrics(case: &str, state: &SphState, fem: &FemSolution, cmp: &Compa
         mls_radius: MLS_RADIUS * state.dx,
         regular,
         sets,
+        regular_nearest_particle,
         singular,
         exclusion_radius: singular_pts.map(|(_, r)| r),
         named,
@@ -874,8 +908,8 @@ pub fn write_probe_values(path: &Path, cmp: &Comparison) -> Result<(), VerifyErr
             let _ = write!(s, ",{pre}_{c}");
         }
     }
-    s.push_str(",err_s1,err_s3,err_sxx,err_syy,err_sxy\n");
-    for ((p, sph), fem) in cmp.probes.iter().zip(&cmp.sph).zip(&cmp.fem) {
+    s.push_str(",err_s1,err_s3,err_sxx,err_syy,err_sxy,nearest_dist,nearest_s1,nearest_s3\n");
+    for (((p, sph), fem), near) in cmp.probes.iter().zip(&cmp.sph).zip(&cmp.fem).zip(&cmp.nearest) {
         let _ = write!(
             s,
             "{},{:?},{:?},{},{},{},{:?},{},{}",
@@ -901,6 +935,13 @@ pub fn write_probe_values(path: &Path, cmp: &Comparison) -> Result<(), VerifyErr
             };
             let _ = write!(s, ",{}", fmt_opt(e));
         }
+        let _ = write!(
+            s,
+            ",{},{},{}",
+            fmt_opt(near.map(|n| n.0)),
+            fmt_opt(near.map(|n| n.1.s1)),
+            fmt_opt(near.map(|n| n.1.s3))
+        );
         s.push('\n');
     }
     std::fs::write(path, s).map_err(io_err(path))
@@ -1083,7 +1124,7 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
         let _ = writeln!(s, "| {k} | {v} |");
     }
     let _ = writeln!(s, "\nStages: {}\n", m.stages.iter().map(|st| format!("{} ({} steps, residual {:.1e})", st.name, st.steps, st.residual)).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(s, "### Regular probes\n\n{GROUP_HEAD}");
+    let _ = write!(s, "### Regular probes\n\n{GROUP_HEAD}");
     let mut keys: Vec<&String> = m.regular.keys().collect();
     keys.sort_by_key(|k| (k.as_str() != "all", k.to_string()));
     for k in keys {
@@ -1092,8 +1133,9 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
     for (name, g) in &m.sets {
         s.push_str(&group_row(name, g));
     }
+    s.push_str(&group_row("diagnostic: nearest particle, no MLS", &m.regular_nearest_particle));
     if let (Some(g), Some(r)) = (&m.singular, m.exclusion_radius) {
-        let _ = writeln!(s, "\n### Singular probes (within {r} m = 0.5 a of a crack tip)\n\nNot in the rows above. The FEM has no quarter-point elements; neither solver resolves the tip field here.\n\n{GROUP_HEAD}");
+        let _ = write!(s, "\n### Singular probes (within {r} m = 0.5 a of a crack tip)\n\nNot in the rows above. The FEM has no quarter-point elements; neither solver resolves the tip field here.\n\n{GROUP_HEAD}");
         s.push_str(&group_row("singular", g));
     }
     if let Some(c) = &m.crack_opening {
