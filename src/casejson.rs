@@ -179,8 +179,11 @@ mod tests {
         k
     }
 
-    /// The table of docs/case-json.md: (case, materials, geometry keys, load keys, boundary).
-    const TABLE: &[(&str, &[&str], &[&str], &[&str], &str)] = &[
+    /// One row of the table of docs/case-json.md: (case, materials, geometry keys, load keys, boundary).
+    type Row = (&'static str, &'static [&'static str], &'static [&'static str], &'static [&'static str], &'static str);
+
+    /// The table of docs/case-json.md.
+    const TABLE: &[Row] = &[
         ("kirsch", &["rock"], &["radius"], &["far_field", "internal_pressure"], "exact-traction"),
         ("lined-circular", &["rock", "lining"], &["excavation_radius", "lining_thickness"], &["internal_pressure"], "exact-traction"),
         ("crack-block", &["block"], &["crack_half_length"], &["crack_pressure", "confining_pressure"], "confining"),

@@ -34,7 +34,7 @@ pub const TARGETS: &[f64] = &[0.01, 0.02, 0.05];
 /// Default dx levels of a case (each divides the model; the crack block's keep rows off the crack).
 pub fn default_levels(case: &str) -> Vec<f64> {
     match case {
-        "crack-block" => vec![0.1, 0.05, 0.025, 0.02, 0.0125],
+        "crack-block" => vec![0.05, 0.025, 0.0125, 0.01, 0.005],
         "lined-tunnel" => vec![1.0, 0.75, 0.5, 0.4],
         _ => vec![0.4, 0.3, 0.2, 0.1],
     }

@@ -282,8 +282,8 @@ impl SolverSettings {
                 return Err(format!("solver.{k} = {v} must be positive"));
             }
         }
-        if self.cfl > 1.0 {
-            return Err(format!("solver.cfl = {} must not exceed 1", self.cfl));
+        if self.cfl > 2.0 {
+            return Err(format!("solver.cfl = {} must not exceed 2", self.cfl));
         }
         for (k, v) in [
             ("viscosity_alpha", self.viscosity_alpha),

@@ -394,10 +394,13 @@ pub fn run_sph(scene: &Scene, progress: bool) -> Result<SphState, VerifyError> {
     })
 }
 
+/// The solid particles of one region: their indices, reference positions and search grid.
+type RegionCloud = (Vec<usize>, Vec<[f64; 2]>, ProbeGrid);
+
 /// SPH values at probes: linear MLS over the visible solid particles of the probe's region.
 pub struct SphInterpolator<'a> {
     state: &'a SphState,
-    by_region: HashMap<String, (Vec<usize>, Vec<[f64; 2]>, ProbeGrid)>,
+    by_region: HashMap<String, RegionCloud>,
     fields: Vec<Vec<f64>>,
 }
 
@@ -417,7 +420,7 @@ impl<'a> SphInterpolator<'a> {
             by_region.insert(name.clone(), (idx, pts, grid));
         }
         let n = state.solid.len();
-        let mut fields = vec![Vec::with_capacity(n); 6];
+        let mut fields: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(n)).collect();
         for i in 0..n {
             let s = state.stress[i];
             let u = state.displacement[i];

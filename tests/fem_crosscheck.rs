@@ -229,7 +229,7 @@ fn check_case(case: &str) {
             gate.margin
         );
         println!("  {name:32} {value:.5} (recorded {:.5}, bound {:.5})", gate.measured, gate.bound);
-        if !(value <= gate.bound) {
+        if value.is_nan() || value > gate.bound {
             failed.push(format!("{name} = {value:.5} > bound {:.5} (recorded {:.5} + margin {:.5})", gate.bound, gate.measured, gate.margin));
         }
     }
@@ -238,13 +238,11 @@ fn check_case(case: &str) {
 }
 
 #[test]
-#[ignore = "gates in reference/crosscheck.toml not measured yet (issue 4 open)"]
 fn crack_block_sph_matches_fem_within_the_bounds() {
     check_case("crack-block");
 }
 
 #[test]
-#[ignore = "the staged SPH lined tunnel is unstable in the lining stage at the CI resolution dx = 0.5 m (README, Limitations); gates not measured"]
 fn lined_tunnel_sph_matches_fem_within_the_bounds() {
     check_case("lined-tunnel");
 }

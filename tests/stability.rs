@@ -331,15 +331,14 @@ fn check_blow_up(sim: &Simulation, err: SolverError) -> String {
 const BIAXIAL_RIGHT: [f64; 2] = [-0.5e6, 0.0];
 const BIAXIAL_TOP: [f64; 2] = [0.0, -1.0e6];
 
-/// With the Wendland C2 kernel, CFL = 1 (the largest the scene accepts) is
-/// unstable: the biaxial block's kinetic energy passes the bound at step 71
-/// (measured; dynamic: step 16). CFL ≤ 0.9 is stable for it, and the cubic and
-/// quintic splines are stable at 1.0, so this is the one absurd CFL available.
+/// CFL = 2 (the largest the scene accepts, beyond the leapfrog limit) is unstable:
+/// the biaxial block's state must be reported as a blow-up. (With the time step
+/// shortened by the correction norm, CFL = 1 is stable for every kernel.)
 #[test]
 fn absurd_cfl_is_reported_as_blow_up() {
     let text = block(0.25, "", [ROLLER, &traction(BIAXIAL_RIGHT), ROLLER, &traction(BIAXIAL_TOP)]);
-    let mut sim = sim_from(&text, &["solver.kernel=wendland-c2", "solver.cfl=1.0"]);
-    let err = sim.run(&mut Silent).expect_err("CFL 1 with Wendland C2 must blow up");
+    let mut sim = sim_from(&text, &["solver.kernel=wendland-c2", "solver.cfl=2.0"]);
+    let err = sim.run(&mut Silent).expect_err("CFL 2 must blow up");
     let what = check_blow_up(&sim, err);
     eprintln!("cfl 1.0: blow-up at step {}: {what}", sim.step);
 }
