@@ -745,13 +745,7 @@ impl Simulation {
     /// stress in the model would store in every particle, plus the initial kinetic energy.
     fn compute_energy_bound(&self) -> f64 {
         let p = &self.model.particles;
-        let s_max = p
-            .stress
-            .iter()
-            .chain(self.ghost_states.iter().map(|g| &g.stress))
-            .map(|s| s.xx.abs().max(s.yy.abs()).max(s.xy.abs()))
-            .fold(0.0, f64::max)
-            .max(self.model.cracks.iter().map(|c| c.pressure.abs()).fold(0.0, f64::max));
+        let s_max = self.largest_stress();
         let strain: f64 = (0..p.len())
             .filter(|&i| p.phase[i] == Phase::Solid)
             .map(|i| (p.mass[i] / p.density[i]) * s_max * s_max / (2.0 * (p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i])))
@@ -866,16 +860,22 @@ impl Simulation {
         })
     }
 
-    /// A force scale σ_max dx √N for deciding that a stage starts in equilibrium.
-    fn reference_force_scale(&self) -> f64 {
-        let p = &self.model.particles;
-        let s_max = p
+    /// Largest in-plane stress component of particles, ghosts and crack pressures (Pa).
+    fn largest_stress(&self) -> f64 {
+        self.model
+            .particles
             .stress
             .iter()
             .chain(self.ghost_states.iter().map(|g| &g.stress))
             .map(|s| s.xx.abs().max(s.yy.abs()).max(s.xy.abs()))
             .fold(0.0, f64::max)
-            .max(self.model.cracks.iter().map(|c| c.pressure.abs()).fold(0.0, f64::max));
+            .max(self.model.cracks.iter().map(|c| c.pressure.abs()).fold(0.0, f64::max))
+    }
+
+    /// A force scale σ_max dx √N for deciding that a stage starts in equilibrium.
+    fn reference_force_scale(&self) -> f64 {
+        let p = &self.model.particles;
+        let s_max = self.largest_stress();
         s_max * self.model.lattice.dx * (p.len() as f64).sqrt()
     }
 
