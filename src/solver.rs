@@ -174,6 +174,8 @@ pub struct Simulation {
     pub load: Vec<Stress>,
     /// Out-of-balance elastic force of each particle at the last step (N/m).
     pub force: Vec<[f64; 2]>,
+    /// The force of the step before (for the Rayleigh quotient of the relaxation).
+    previous_force: Vec<[f64; 2]>,
     /// Steps taken so far.
     pub step: u64,
     /// Simulated time (s).
@@ -257,6 +259,7 @@ impl Simulation {
             correction: vec![IDENTITY; n],
             load: vec![Stress::ZERO; n],
             force: vec![[0.0; 2]; n],
+            previous_force: vec![[0.0; 2]; n],
             step: 0,
             time: 0.0,
             dt: 0.0,
@@ -677,7 +680,7 @@ impl Simulation {
         self.compute_velocity_gradients();
         self.update_stress(dt);
         self.refresh_points();
-        let old_force = self.force.clone();
+        self.previous_force.clone_from(&self.force);
         self.compute_forces();
         self.step += 1;
         self.time += dt;
@@ -689,7 +692,7 @@ impl Simulation {
                 continue;
             }
             let du = [dt * p.velocity[i][0], dt * p.velocity[i][1]];
-            work -= du[0] * (self.force[i][0] - old_force[i][0]) + du[1] * (self.force[i][1] - old_force[i][1]);
+            work -= du[0] * (self.force[i][0] - self.previous_force[i][0]) + du[1] * (self.force[i][1] - self.previous_force[i][1]);
             inertia += p.mass[i] * (du[0] * du[0] + du[1] * du[1]);
         }
         Ok(if inertia > 0.0 { work / inertia } else { 0.0 })
@@ -785,12 +788,13 @@ impl Simulation {
         let started = Instant::now();
         let solver = self.model.scene.solver.clone();
         let ramp = index == 0 && self.load_factor < 1.0;
+        let dynamic = solver.mode == Mode::Dynamic;
         self.evaluate();
         self.energy_bound = self.compute_energy_bound();
         self.stage_force_reference = self.force_norm();
         self.previous_kinetic_energy = self.kinetic_energy();
         let tiny = 1e-12 * self.reference_force_scale();
-        if !dynamic_mode(&solver) && !self.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
+        if !dynamic && !self.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
             let p = &self.model.particles;
             let (mut net, mut total) = ([0.0; 2], 0.0);
             for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
@@ -804,7 +808,6 @@ impl Simulation {
             }
         }
         let first_step = self.step;
-        let dynamic = solver.mode == Mode::Dynamic;
         let mut omega = self.lowest_frequency_estimate();
         let mut residual = if self.stage_force_reference > tiny { 1.0 } else { 0.0 };
         let mut converged = !dynamic && !ramp && residual <= solver.tolerance;
@@ -896,10 +899,6 @@ fn spectral_norm(m: [[f64; 2]; 2]) -> f64 {
     let frob2 = m[0][0].powi(2) + m[0][1].powi(2) + m[1][0].powi(2) + m[1][1].powi(2);
     let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
     (0.5 * (frob2 + (frob2 * frob2 - 4.0 * det * det).max(0.0).sqrt())).sqrt()
-}
-
-fn dynamic_mode(s: &crate::scene::SolverSettings) -> bool {
-    s.mode == Mode::Dynamic
 }
 
 /// Gray–Monaghan–Swift artificial stress R = −ε σ'/ρ² on the tensile principal
