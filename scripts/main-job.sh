@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # The main job of the README: builds everything, installs the FEniCSx
 # environment if missing, and writes the default comparison report (SPH against
-# FEM for crack-block, lined-circular and kirsch) under reports/latest/.
+# FEM for the design cases crack-block and lined-tunnel, and for lined-circular and
+# kirsch, which have exact solutions too) under reports/latest/.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 bash scripts/setup-python.sh
 export IKSPH_PYTHON_VENV="$ROOT/.venv/bin/python"
 cargo build --release --locked
-# lined-tunnel is left out until its lining-stage instability is fixed (README, Limitations)
-./target/release/iksph verify crack-block lined-circular kirsch --out reports/latest "$@"
+./target/release/iksph verify crack-block lined-tunnel lined-circular kirsch --out reports/latest "$@"
 echo "report: $ROOT/reports/latest/index.html"

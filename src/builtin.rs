@@ -5,7 +5,9 @@ pub const SCENES: &[(&str, &str)] = &[
     ("lined-circular", include_str!("../scenes/lined-circular.toml")),
     ("kirsch", include_str!("../scenes/kirsch.toml")),
     ("crack-block", include_str!("../scenes/crack-block.toml")),
+    ("crack-block-fracture", include_str!("../scenes/crack-block-fracture.toml")),
     ("lined-tunnel", include_str!("../scenes/lined-tunnel.toml")),
+    ("lined-tunnel-fracture", include_str!("../scenes/lined-tunnel-fracture.toml")),
     ("patch-test", include_str!("../scenes/patch-test.toml")),
 ];
 

@@ -209,7 +209,14 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             steps: sim.step,
             wall_time_s: started.elapsed().as_secs_f64(),
             error: error.as_ref().map(|e| e.to_string()),
+            fracture: sim.fracture.clone(),
         };
+        if let Some(f) = &sim.fracture
+            && let Err(e) = iksph::output::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
+        {
+            eprintln!("error: cannot plot into {}: {e}", dir.display());
+            return ExitCode::FAILURE;
+        }
         if let Err(e) = io.and_then(|_| write_summary(&dir, &summary)) {
             eprintln!("error: cannot write {}: {e}", dir.display());
             return ExitCode::FAILURE;

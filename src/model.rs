@@ -8,6 +8,29 @@ use crate::material::Material;
 use crate::particles::{Particles, Phase};
 use crate::scene::{CrackSpec, RegionSpec, Scene, StageAction, StageSpec};
 use crate::stress::Stress;
+use crate::fracture::{Group, Strength, quantity, uniform, weibull};
+
+/// Sets particle i's strength and, under heterogeneity, its Young's modulus, cohesion
+/// and tensile strength from Weibull draws with the material's mean (paper eq. 16,
+/// cases.md 'Heterogeneity'); ν is kept, so G and K scale with E.
+pub fn draw_properties(particles: &mut Particles, i: usize, material: &Material, seed: u64) {
+    let spec = &material.spec;
+    let m = spec.weibull_shape.unwrap_or(f64::INFINITY);
+    let draw = |mean: f64, q: u64| weibull(mean, m, uniform(seed, i, q));
+    if m.is_finite() {
+        let factor = draw(spec.youngs_modulus, quantity::YOUNGS_MODULUS) / spec.youngs_modulus;
+        particles.shear_modulus[i] = material.shear_modulus * factor;
+        particles.bulk_modulus[i] = material.bulk_modulus * factor;
+    }
+    particles.strength[i] = match (spec.can_fail, spec.tensile_strength, spec.cohesion, spec.friction_angle_deg) {
+        (true, Some(t), Some(c), Some(phi)) => Some(Strength {
+            tensile: draw(t, quantity::TENSILE_STRENGTH),
+            cohesion: draw(c, quantity::COHESION),
+            friction_angle_deg: phi,
+        }),
+        _ => None,
+    };
+}
 
 /// The exact solution of a case, if it has one.
 pub type ExactStress = Box<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
@@ -76,6 +99,7 @@ impl Model {
             return Err(format!("regions: {} regions are more than {}", regions.len(), u16::MAX));
         }
         let mut particles = Particles::default();
+        let seed = scene.fracture.as_ref().map_or(1, |f| f.seed);
         let region_at = |x: [f64; 2]| regions.iter().rposition(|r| r.shape.as_ref().is_none_or(|s| s.contains(x)));
         for j in 0..lattice.ny {
             for i in 0..lattice.nx {
@@ -93,8 +117,14 @@ impl Model {
                             Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1]))
                         });
                         particles.make_solid(k, mi as u32, mat.spec.rho, mat.shear_modulus, mat.bulk_modulus, s0);
+                        draw_properties(&mut particles, k, mat, seed);
                     }
-                    None => particles.make_void(k, Stress::pressure(r.pressure)),
+                    None => {
+                        particles.make_void(k, Stress::pressure(r.pressure));
+                        if r.pressure != 0.0 {
+                            particles.group[k] = Group::Water;
+                        }
+                    }
                 }
             }
         }
@@ -175,6 +205,7 @@ impl Model {
                     let r = self.region_index(region).expect("validated region");
                     let mi = self.material_index(material).expect("validated material");
                     let m = &self.materials[mi as usize];
+                    let seed = self.scene.fracture.as_ref().map_or(1, |f| f.seed);
                     for i in 0..self.particles.len() {
                         if self.particles.region[i] == r {
                             self.particles.make_solid(
@@ -185,6 +216,7 @@ impl Model {
                                 m.bulk_modulus,
                                 Stress::ZERO,
                             );
+                            draw_properties(&mut self.particles, i, m, seed);
                         }
                     }
                 }
@@ -193,6 +225,7 @@ impl Model {
                     for i in 0..self.particles.len() {
                         if self.particles.region[i] == r && self.particles.phase[i] == Phase::Void {
                             self.particles.stress[i] = Stress::pressure(*pressure);
+                            self.particles.group[i] = Group::Water;
                         }
                     }
                 }

@@ -9,12 +9,15 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::particles::{Particles, Phase};
+use crate::plot::{MapOptions, PlotError, Series, category_map, scatter_map, xy_lines};
+use crate::pressurization::FractureResult;
 use crate::solver::{Observer, Simulation, StageSummary, StepReport};
 use crate::vtu::{PointArray, vec2_to_xyz, write_pvd, write_vtu};
 
 /// Writes one particle snapshot with the arrays ParaView and the harness read:
 /// displacement, velocity, density, stress (xx, yy, xy, zz), sigma1, sigma3,
-/// von_mises, group, material, xi, failure_mode.
+/// von_mises, group, material, xi, failure_mode (0 intact, 1 tensile, 2 shear),
+/// water_group (0 none, 1 water, 2 dry fissure).
 pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
     let n = particles.len();
     let displacement: Vec<[f64; 2]> = (0..n).map(|i| particles.displacement(i)).collect();
@@ -35,6 +38,7 @@ pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
         .collect();
     let xi: Vec<f64> = (0..n).map(|i| particles.xi(i)).collect();
     let failure: Vec<u8> = particles.failure.iter().map(|f| f.code()).collect();
+    let water: Vec<u8> = particles.group.iter().map(|g| g.code()).collect();
     let arrays = [
         PointArray::new("displacement", 3, &displacement[..]),
         PointArray::new("velocity", 3, &velocity[..]),
@@ -47,6 +51,7 @@ pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
         PointArray::new("material", 1, &material[..]),
         PointArray::new("xi", 1, &xi[..]),
         PointArray::new("failure_mode", 1, &failure[..]),
+        PointArray::new("water_group", 1, &water[..]),
     ];
     write_vtu(path, &particles.position, &arrays)
 }
@@ -182,6 +187,12 @@ impl Observer for RunWriter {
     }
 
     fn stage_finished(&mut self, sim: &Simulation, summary: &StageSummary) {
+        if sim.model.scene.fracture.is_some() && sim.model.stages.iter().any(|s| s.name == summary.name) {
+            let file = format!("sigma3-{}.png", summary.name);
+            if let Err(e) = sigma3_map(&self.dir.join(file), &sim.model.particles, &format!("{}: sigma3 at the end of stage {}", self.name, summary.name)) {
+                self.error.get_or_insert(io::Error::other(e.to_string()));
+            }
+        }
         if self.stage_snapshots {
             let label = summary.name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_");
             self.snapshot(sim, &label);
@@ -221,6 +232,39 @@ pub struct RunSummary {
     pub wall_time_s: f64,
     /// Error that stopped the run, if any.
     pub error: Option<String>,
+    /// Failures and critical pressures (fracturing scenes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fracture: Option<FractureResult>,
+}
+
+/// Map of σ3 (MPa) over the solid particles (paper Fig. 9 style).
+pub fn sigma3_map(path: &Path, particles: &Particles, title: &str) -> Result<(), PlotError> {
+    let solid: Vec<usize> = (0..particles.len()).filter(|&i| particles.phase[i] == Phase::Solid).collect();
+    let points: Vec<[f64; 2]> = solid.iter().map(|&i| particles.reference[i]).collect();
+    let values: Vec<f64> = solid.iter().map(|&i| particles.stress[i].principal_in_plane().1 / 1e6).collect();
+    let opts = MapOptions { x_label: "x (m)", y_label: "y (m)", ..Default::default() };
+    scatter_map(path, title, &points, &values, "sigma3 (MPa)", &opts)
+}
+
+/// The figures of a fracturing run: the failure-mode map of the particles that can
+/// fail (paper Figs. 10/12/14) and the failed-particle count against the pressure.
+pub fn write_fracture_figures(dir: &Path, particles: &Particles, result: &FractureResult, dx: f64) -> Result<(), PlotError> {
+    let can_fail: Vec<usize> = (0..particles.len()).filter(|&i| particles.strength[i].is_some()).collect();
+    let points: Vec<[f64; 2]> = can_fail.iter().map(|&i| particles.reference[i]).collect();
+    let classes: Vec<u8> = can_fail.iter().map(|&i| particles.failure[i].code()).collect();
+    let opts = MapOptions { x_label: "x (m)", y_label: "y (m)", marker_size: dx, ..Default::default() };
+    let title = match result.failure_pressure {
+        Some(p) => format!("failure modes at failure, p = {:.2} MPa", p / 1e6),
+        None => format!("failure modes, {}", result.stopped_by),
+    };
+    category_map(&dir.join("failure-modes.png"), &title, &points, &classes, &["intact", "tensile", "shear", "detached"], &opts)?;
+    if !result.curve.is_empty() {
+        let xs: Vec<f64> = result.curve.iter().map(|c| c.0 / 1e6).collect();
+        let ys: Vec<f64> = result.curve.iter().map(|c| c.1 as f64).collect();
+        let series = [Series::line_points("failed particles", &xs, &ys)];
+        xy_lines(&dir.join("pressure-failures.png"), "failed particles against internal pressure", "internal pressure p (MPa)", "failed particles", &series)?;
+    }
+    Ok(())
 }
 
 /// Writes `summary.json` atomically.

@@ -4,6 +4,7 @@
 //! support of its solid neighbours — excavated core with its fictitious support,
 //! water at pressure p_w, a dry fissure, or free space (zero stress).
 
+use crate::fracture::{Group, Strength};
 use crate::stress::Stress;
 
 /// Whether a particle deforms or only carries a prescribed stress.
@@ -25,15 +26,19 @@ pub enum FailureMode {
     Tensile,
     /// Mohr–Coulomb.
     Shear,
+    /// Cut off from the body by failed neighbours (at most two intact solids among its
+    /// eight lattice neighbours): removed with them, not by its own stress.
+    Detached,
 }
 
 impl FailureMode {
-    /// Code written to the `failure_mode` output array: 0 intact, 1 tensile, 2 shear.
+    /// Code written to the `failure_mode` output array: 0 intact, 1 tensile, 2 shear, 3 detached.
     pub fn code(self) -> u8 {
         match self {
             FailureMode::None => 0,
             FailureMode::Tensile => 1,
             FailureMode::Shear => 2,
+            FailureMode::Detached => 3,
         }
     }
 }
@@ -81,6 +86,10 @@ pub struct Particles {
     pub bulk_modulus: Vec<f64>,
     /// Failure mode (intact unless failed).
     pub failure: Vec<FailureMode>,
+    /// Strength of a particle that can fail (after the Weibull draw), else `None`.
+    pub strength: Vec<Option<Strength>>,
+    /// Water / fissure group of paper §4.3.
+    pub group: Vec<Group>,
 }
 
 impl Particles {
@@ -132,6 +141,8 @@ impl Particles {
         self.shear_modulus.push(0.0);
         self.bulk_modulus.push(0.0);
         self.failure.push(FailureMode::None);
+        self.strength.push(None);
+        self.group.push(Group::None);
     }
 
     /// Makes particle i solid (paper §4.2, "birth"): material, moduli, density, the
@@ -160,6 +171,7 @@ impl Particles {
         self.acceleration[i] = [0.0; 2];
         self.reference[i] = self.position[i];
         self.failure[i] = FailureMode::None;
+        self.group[i] = Group::None;
     }
 
     /// Makes particle i a void carrying `carried` (paper §4.2 "death", eq. 14 ξ = 0).

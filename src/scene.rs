@@ -48,6 +48,66 @@ pub struct Scene {
     /// What to write.
     #[serde(default)]
     pub output: OutputSpec,
+    /// Brittle failure and the quasi-static pressurization (paper §3.2–§4.3); absent: elastic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture: Option<FractureSpec>,
+}
+
+/// Failure, water following the cracks, and the pressure increments of the last stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FractureSpec {
+    /// Increment Δp of the internal water pressure (Pa).
+    pub pressure_step: f64,
+    /// Pressure below the first increment (Pa): the increments are p_start + k Δp, k ≥ 1.
+    pub pressure_start: f64,
+    /// Largest internal pressure p_max tried (Pa).
+    pub pressure_max: f64,
+    /// Search radius d_t of the water group (m); 0 means 2.5 dx. Must exceed 2 dx (paper §4.3).
+    pub water_search_radius: f64,
+    /// Seed of the Weibull draws.
+    pub seed: u64,
+    /// Stop when this many particles have failed (0 = no limit).
+    pub max_failed: usize,
+    /// Failure–relaxation rounds allowed at one pressure.
+    pub max_rounds: usize,
+}
+
+impl Default for FractureSpec {
+    fn default() -> Self {
+        Self { pressure_step: 0.05e6, pressure_start: 0.0, pressure_max: 10.0e6, water_search_radius: 0.0, seed: 1, max_failed: 0, max_rounds: 200 }
+    }
+}
+
+impl FractureSpec {
+    /// d_t for spacing dx.
+    pub fn search_radius(&self, dx: f64) -> f64 {
+        if self.water_search_radius > 0.0 { self.water_search_radius } else { 2.5 * dx }
+    }
+
+    fn check(&self, dx: f64) -> Result<(), String> {
+        if !(self.pressure_step.is_finite() && self.pressure_step > 0.0) {
+            return Err(format!("fracture.pressure_step = {} must be positive", self.pressure_step));
+        }
+        if !(self.pressure_start.is_finite() && self.pressure_start >= 0.0) {
+            return Err(format!("fracture.pressure_start = {} must be non-negative", self.pressure_start));
+        }
+        if !(self.pressure_max.is_finite() && self.pressure_max >= self.pressure_start + self.pressure_step) {
+            return Err(format!(
+                "fracture.pressure_max = {} must be at least fracture.pressure_start + fracture.pressure_step = {}",
+                self.pressure_max,
+                self.pressure_start + self.pressure_step
+            ));
+        }
+        let d_t = self.search_radius(dx);
+        if !(d_t.is_finite() && d_t > 2.0 * dx) {
+            return Err(format!("fracture.water_search_radius = {d_t} must exceed 2 dx = {} (paper §4.3)", 2.0 * dx));
+        }
+        if self.max_rounds == 0 {
+            return Err("fracture.max_rounds = 0 must be positive".into());
+        }
+        Ok(())
+    }
 }
 
 /// The model rectangle [−W/2, W/2] × [−H/2, H/2] and the lattice spacing.
@@ -223,6 +283,11 @@ pub struct SolverSettings {
     pub viscosity_beta: f64,
     /// Gray–Monaghan–Swift artificial stress ε (0 = off).
     pub artificial_stress: f64,
+    /// How water particles load the solid: "isotropic" (−p_w I) or "directional" (paper eq. 11).
+    pub water_form: crate::fracture::WaterForm,
+    /// Hourglass control α: penalty on the part of the stage displacement that the
+    /// particle's linear field does not explain, relative to the shear modulus (0 = off).
+    pub hourglass: f64,
     /// Integrate the energy equation (needed only when a material has Γ > 0).
     pub energy: bool,
     /// Quasi-static or dynamic.
@@ -243,6 +308,9 @@ pub struct SolverSettings {
     pub in_situ: InSitu,
 }
 
+/// Default hourglass control α (measured in the README's hourglass table).
+pub const HOURGLASS_DEFAULT: f64 = 1.0;
+
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
@@ -254,6 +322,8 @@ impl Default for SolverSettings {
             viscosity_alpha: 0.0,
             viscosity_beta: 0.0,
             artificial_stress: 0.0,
+            hourglass: HOURGLASS_DEFAULT,
+            water_form: crate::fracture::WaterForm::Isotropic,
             energy: false,
             mode: Mode::QuasiStatic,
             duration: 0.0,
@@ -289,6 +359,7 @@ impl SolverSettings {
             ("viscosity_alpha", self.viscosity_alpha),
             ("viscosity_beta", self.viscosity_beta),
             ("artificial_stress", self.artificial_stress),
+            ("hourglass", self.hourglass),
             ("damping_ratio", self.damping_ratio),
             ("duration", self.duration),
         ] {
@@ -378,6 +449,9 @@ impl Scene {
             return Err(e(format!("domain.dx = {} gives more than 20 million particles", d.dx)));
         }
         self.solver.check().map_err(e)?;
+        if let Some(f) = &self.fracture {
+            f.check(d.dx).map_err(e)?;
+        }
         for (name, m) in &self.materials {
             m.validate(name).map_err(e)?;
         }

@@ -19,7 +19,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::boundary::GhostState;
+use crate::fracture::{Group, WaterForm};
 use crate::geometry::segments_cross;
+use crate::pressurization::{FractureResult, Fracturing};
 use crate::material::mie_gruneisen_pressure;
 use crate::model::Model;
 use crate::neighbours::{NeighbourList, RebuildPolicy, cell_list};
@@ -168,6 +170,10 @@ pub struct Simulation {
     kernel_points: Vec<[f64; 2]>,
     /// Corrected velocity gradient of each particle at the last step.
     pub velocity_gradient: Vec<[[f64; 2]; 2]>,
+    /// Corrected gradient of the displacement since the stage began (hourglass control).
+    displacement_gradient: Vec<[[f64; 2]; 2]>,
+    /// Positions of particles then ghosts when the current stage began.
+    stage_points: Vec<[f64; 2]>,
     /// Kernel-gradient correction matrix L_i of each particle (identity when off).
     pub correction: Vec<[[f64; 2]; 2]>,
     /// Load stress σ̃_i seen by each particle from the stress carriers near it.
@@ -176,6 +182,9 @@ pub struct Simulation {
     pub force: Vec<[f64; 2]>,
     /// The force of the step before (for the Rayleigh quotient of the relaxation).
     previous_force: Vec<[f64; 2]>,
+    /// Constant force that keeps the state before a topology change in equilibrium
+    /// (see [`Simulation::change_topology`]).
+    carried_force: Vec<[f64; 2]>,
     /// Steps taken so far.
     pub step: u64,
     /// Simulated time (s).
@@ -184,10 +193,25 @@ pub struct Simulation {
     pub dt: f64,
     load_factor: f64,
     stage_force_reference: f64,
+    load_case_reference: f64,
+    /// Remove the net force (releases after failures on a model without supports).
+    remove_net_force: bool,
     previous_kinetic_energy: f64,
     energy_bound: f64,
     /// Names of the physics modules active in this run.
     pub modules: Vec<String>,
+    /// Failures and critical pressures of a fracturing run (scenes with `[fracture]`).
+    pub fracture: Option<FractureResult>,
+}
+
+/// What a relaxation is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Relaxation {
+    /// A stage or a load increment: converged relative to its own largest force.
+    LoadCase,
+    /// The release after failures at an unchanged load: converged relative to the
+    /// force scale of the load case before it.
+    AfterFailure,
 }
 
 /// The 2×2 identity.
@@ -230,6 +254,21 @@ impl Simulation {
         if !model.cracks.is_empty() {
             modules.push("crack water pressure".into());
         }
+        if s.water_form == WaterForm::Directional {
+            modules.push("directional water pressure (paper eq. 11)".into());
+        }
+        if s.hourglass > 0.0 {
+            modules.push(format!("hourglass control (alpha {})", s.hourglass));
+        }
+        if model.stages.len() > 1 || model.scene.fracture.is_some() {
+            modules.push("superposed topology changes (the state before a birth, death or failure stays in equilibrium)".into());
+        }
+        if let Some(f) = &model.scene.fracture {
+            modules.push(format!(
+                "brittle failure and water groups (d_t {:.3} m), pressure increments {:.3} MPa to {:.3} MPa, seed {}",
+                f.search_radius(model.lattice.dx), f.pressure_step / 1e6, f.pressure_max / 1e6, f.seed
+            ));
+        }
         let ramp = s.in_situ == InSitu::Ramp && model.initial_stress.is_some();
         if model.initial_stress.is_some() {
             modules.push(if ramp { "in-situ stress by ramp (1000 + 3000 steps)" } else { "in-situ stress as initial state" }.into());
@@ -256,21 +295,28 @@ impl Simulation {
             pair_kernel: Vec::new(),
             kernel_points: Vec::new(),
             velocity_gradient: vec![[[0.0; 2]; 2]; n],
+            displacement_gradient: vec![[[0.0; 2]; 2]; n],
+            stage_points: Vec::new(),
             correction: vec![IDENTITY; n],
             load: vec![Stress::ZERO; n],
             force: vec![[0.0; 2]; n],
             previous_force: vec![[0.0; 2]; n],
+            carried_force: vec![[0.0; 2]; n],
             step: 0,
             time: 0.0,
             dt: 0.0,
             load_factor: if ramp { 0.0 } else { 1.0 },
             stage_force_reference: 0.0,
+            load_case_reference: 0.0,
+            remove_net_force: false,
             previous_kinetic_energy: 0.0,
             energy_bound: f64::INFINITY,
+            fracture: None,
             modules,
             model,
         };
         sim.refresh_points();
+        sim.stage_points.clone_from(&sim.points);
         sim.rebuild_neighbours();
         sim.compute_pair_kernel();
         sim
@@ -386,16 +432,21 @@ impl Simulation {
         let correction = self.model.scene.solver.correction;
         let this = &*self;
         let cracks = &self.model.cracks;
-        let both: Vec<([[f64; 2]; 2], [[f64; 2]; 2], Stress, f64)> = (0..p.len())
+        let hourglass = self.model.scene.solver.hourglass > 0.0;
+        let directional = self.model.scene.solver.water_form == WaterForm::Directional;
+        let displacement = |j: usize| [this.points[j][0] - this.stage_points[j][0], this.points[j][1] - this.stage_points[j][1]];
+        let both: Vec<([[f64; 2]; 2], [[f64; 2]; 2], [[f64; 2]; 2], Stress, f64)> = (0..p.len())
             .into_par_iter()
             .map(|i| {
                 if p.phase[i] != Phase::Solid {
-                    return ([[0.0; 2]; 2], IDENTITY, Stress::ZERO, 0.0);
+                    return ([[0.0; 2]; 2], [[0.0; 2]; 2], IDENTITY, Stress::ZERO, 0.0);
                 }
                 let xi = this.kernel_points[i];
                 let vi = p.velocity[i];
+                let ui = displacement(i);
                 let mut m = [[0.0; 2]; 2];
                 let mut g_raw = [[0.0; 2]; 2];
+                let mut gu_raw = [[0.0; 2]; 2];
                 let mut carried = Stress::ZERO;
                 let mut carried_weight = 0.0;
                 let start = this.neighbours.offsets[i];
@@ -408,42 +459,54 @@ impl Simulation {
                     let crack = this.pair_crack[start + k];
                     let pj = &this.point_states[j];
                     if crack != 0 || !pj.solid {
-                        let sc = if crack != 0 { Stress::pressure(cracks[crack as usize - 1].pressure) } else { pj.stress };
+                        let sc = if crack != 0 {
+                            Stress::pressure(cracks[crack as usize - 1].pressure)
+                        } else if directional && j < p.len() && p.group[j] == Group::Water {
+                            // paper eqs. 8–11: σp = p_w n ⊗ n along the unit vector from j to i, compression
+                            let xj = this.kernel_points[j];
+                            let r = [xi[0] - xj[0], xi[1] - xj[1]];
+                            let len = r[0].hypot(r[1]);
+                            let (nx, ny) = (r[0] / len, r[1] / len);
+                            let p_w = -pj.stress.xx;
+                            Stress::new(-p_w * nx * nx, -p_w * ny * ny, -p_w * nx * ny, 0.0)
+                        } else {
+                            pj.stress
+                        };
                         carried = carried.add(sc.scale(w));
                         carried_weight += w;
                         continue;
                     }
                     let (xj, vj, vol) = (this.kernel_points[j], pj.velocity, pj.volume);
+                    let uj = if hourglass { displacement(j) } else { [0.0; 2] };
                     for a in 0..2 {
                         for b in 0..2 {
                             m[a][b] += vol * g[a] * (xj[b] - xi[b]);
                             g_raw[a][b] += vol * (vj[a] - vi[a]) * g[b];
+                            gu_raw[a][b] += vol * (uj[a] - ui[a]) * g[b];
                         }
                     }
                 }
                 let own = if carried_weight > 0.0 { carried.scale(1.0 / carried_weight) } else { Stress::ZERO };
                 if !correction {
-                    return (g_raw, IDENTITY, own, carried_weight);
+                    return (g_raw, gu_raw, IDENTITY, own, carried_weight);
                 }
                 let l = regularised_inverse(m);
                 // ∇v = Σ V_j (v_j − v_i) ⊗ (L ∇W_ij) = G_raw Lᵀ
-                let mut gv = [[0.0; 2]; 2];
-                for a in 0..2 {
-                    for b in 0..2 {
-                        gv[a][b] = g_raw[a][0] * l[b][0] + g_raw[a][1] * l[b][1];
-                    }
-                }
-                (gv, l, own, carried_weight)
+                (times_transpose(g_raw, l), times_transpose(gu_raw, l), l, own, carried_weight)
             })
             .collect();
         out.clear();
         corr.clear();
+        let mut grad_u = std::mem::take(&mut self.displacement_gradient);
+        grad_u.clear();
         let mut own_load = Vec::with_capacity(both.len());
-        for (g, l, load, weight) in both {
+        for (g, gu, l, load, weight) in both {
             out.push(g);
+            grad_u.push(gu);
             corr.push(l);
             own_load.push((load, weight));
         }
+        self.displacement_gradient = grad_u;
         // Particles without carriers of their own but with carrier-loaded neighbours
         // (the second row, where Σ (L_i + L_j) ∇W_ij ≠ 0 still) take the neighbours' mean load.
         let this = &*self;
@@ -535,12 +598,30 @@ impl Simulation {
         } else {
             Vec::new()
         };
+        let hourglass = self.hourglass_forces();
+        let n = p.len();
+        let hourglass_stress = |j: usize| -> [[f64; 2]; 2] {
+            if j < n {
+                return hourglass[j].1;
+            }
+            let g = &this.model.ghosts[j - n];
+            let Some(source) = g.source else { return [[0.0; 2]; 2] };
+            // a mirror ghost's field is S u(R x) (S the velocity signs, R the mirrors): H ↦ S H R
+            let mut reflect = [1.0, 1.0];
+            for (axis, _) in g.mirrors.iter().flatten() {
+                reflect[*axis] = -reflect[*axis];
+            }
+            let h = hourglass[source].1;
+            let sv = g.velocity_sign;
+            [[sv[0] * h[0][0] * reflect[0], sv[0] * h[0][1] * reflect[1]], [sv[1] * h[1][0] * reflect[0], sv[1] * h[1][1] * reflect[1]]]
+        };
         let results: Vec<([f64; 2], [f64; 2])> = (0..p.len())
             .into_par_iter()
             .map(|i| {
                 if p.phase[i] != Phase::Solid {
                     return ([0.0; 2], [0.0; 2]);
                 }
+                let (mut direct, hi) = if hourglass.is_empty() { ([0.0; 2], [[0.0; 2]; 2]) } else { hourglass[i] };
                 let xi = this.points[i];
                 let vi = p.velocity[i];
                 let si = p.stress[i];
@@ -568,6 +649,11 @@ impl Simulation {
                     let vv = vol_i * vol_j;
                     f[0] += vv * (si.xx * a[0] + si.xy * a[1] + sj.xx * b[0] + sj.xy * b[1]);
                     f[1] += vv * (si.xy * a[0] + si.yy * a[1] + sj.xy * b[0] + sj.yy * b[1]);
+                    if !hourglass.is_empty() {
+                        let (ha, hb) = (apply(&hi, a), apply(&hourglass_stress(j), b));
+                        direct[0] += vv * (ha[0] + hb[0]);
+                        direct[1] += vv * (ha[1] + hb[1]);
+                    }
                     deficiency[0] += vv * (a[0] + b[0]);
                     deficiency[1] += vv * (a[1] + b[1]);
                     let rho_j = pj.density;
@@ -591,8 +677,9 @@ impl Simulation {
                     }
                 }
                 let load = this.load[i];
-                f[0] -= load.xx * deficiency[0] + load.xy * deficiency[1];
-                f[1] -= load.xy * deficiency[0] + load.yy * deficiency[1];
+                let carried = this.carried_force[i];
+                f[0] += direct[0] + carried[0] - (load.xx * deficiency[0] + load.xy * deficiency[1]);
+                f[1] += direct[1] + carried[1] - (load.xy * deficiency[0] + load.yy * deficiency[1]);
                 let m_i = p.mass[i];
                 (f, [f[0] / m_i + acc[0], f[1] / m_i + acc[1]])
             })
@@ -602,6 +689,90 @@ impl Simulation {
             self.force[i] = f;
             p.acceleration[i] = a;
         }
+        if self.remove_net_force {
+            // no support: the small net force and moment of a release after failures would
+            // drive a rigid motion that never settles; both are removed as rigid accelerations
+            let solid: Vec<usize> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).collect();
+            let total_mass: f64 = solid.iter().map(|&i| p.mass[i]).sum();
+            let mut centre = [0.0; 2];
+            let mut net = [0.0; 2];
+            for &i in &solid {
+                for a in 0..2 {
+                    centre[a] += p.mass[i] * p.position[i][a] / total_mass;
+                    net[a] += self.force[i][a];
+                }
+            }
+            let (mut moment, mut inertia) = (0.0, 0.0);
+            for &i in &solid {
+                let r = [p.position[i][0] - centre[0], p.position[i][1] - centre[1]];
+                moment += r[0] * self.force[i][1] - r[1] * self.force[i][0];
+                inertia += p.mass[i] * (r[0] * r[0] + r[1] * r[1]);
+            }
+            let spin = if inertia > 0.0 { moment / inertia } else { 0.0 };
+            for &i in &solid {
+                let r = [p.position[i][0] - centre[0], p.position[i][1] - centre[1]];
+                let rigid = [net[0] / total_mass - spin * r[1], net[1] / total_mass + spin * r[0]];
+                for a in 0..2 {
+                    self.force[i][a] -= p.mass[i] * rigid[a];
+                    p.acceleration[i][a] -= rigid[a];
+                }
+            }
+        }
+    }
+
+    /// Hourglass control: the energy Π = (α/4) Σ_i Σ_j μ_ij V_i V_j W_ij |e_ij|² / r_ij²
+    /// over solid particle pairs, with e_ij = u_j − u_i − ½(∇u_i + ∇u_j)(x_j − x_i) the part of
+    /// the stage displacement u that the corrected gradients do not explain and μ_ij the
+    /// harmonic mean shear modulus. Π vanishes for every linear field (the patch test is
+    /// unchanged) and is positive for the odd–even modes that the collocated corrected
+    /// gradient cannot see. Its exact gradient is returned per particle as the direct force
+    /// α Σ_j μ_ij c_ij e_ij and the "hourglass stress" H_i = −α/(2 V_i) Σ_j μ_ij c_ij e_ij ⊗ r_ji,
+    /// which acts through ∇u_i like the stress does through ∇v_i; so the stiffness stays symmetric.
+    /// Empty when the control is off.
+    fn hourglass_forces(&self) -> Vec<([f64; 2], [[f64; 2]; 2])> {
+        let alpha = self.model.scene.solver.hourglass;
+        if alpha <= 0.0 {
+            return Vec::new();
+        }
+        let p = &self.model.particles;
+        let n = p.len();
+        let (points, stage, kp, grad) = (&self.points, &self.stage_points, &self.kernel_points, &self.displacement_gradient);
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if p.phase[i] != Phase::Solid {
+                    return ([0.0; 2], [[0.0; 2]; 2]);
+                }
+                let ui = [points[i][0] - stage[i][0], points[i][1] - stage[i][1]];
+                let vol_i = self.point_states[i].volume;
+                let (mut direct, mut moment) = ([0.0; 2], [[0.0; 2]; 2]);
+                let start = self.neighbours.offsets[i];
+                for (k, &j) in self.neighbours.of(i).iter().enumerate() {
+                    let j = j as usize;
+                    let w = self.pair_kernel[start + k].1;
+                    if j >= n || w == 0.0 || self.pair_crack[start + k] != 0 || p.phase[j] != Phase::Solid {
+                        continue;
+                    }
+                    let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
+                    let (gi, gj) = (grad[i], grad[j]);
+                    let mean = [[0.5 * (gi[0][0] + gj[0][0]), 0.5 * (gi[0][1] + gj[0][1])], [0.5 * (gi[1][0] + gj[1][0]), 0.5 * (gi[1][1] + gj[1][1])]];
+                    let linear = apply(&mean, r);
+                    let uj = [points[j][0] - stage[j][0], points[j][1] - stage[j][1]];
+                    let e = [uj[0] - ui[0] - linear[0], uj[1] - ui[1] - linear[1]];
+                    let (gm_i, gm_j) = (p.shear_modulus[i], p.shear_modulus[j]);
+                    let mu = 2.0 * gm_i * gm_j / (gm_i + gm_j);
+                    let c = mu * vol_i * self.point_states[j].volume * w / (r[0] * r[0] + r[1] * r[1]);
+                    for a in 0..2 {
+                        direct[a] += c * e[a];
+                        for b in 0..2 {
+                            moment[a][b] += c * e[a] * r[b];
+                        }
+                    }
+                }
+                let s = -alpha / (2.0 * vol_i);
+                ([alpha * direct[0], alpha * direct[1]], [[s * moment[0][0], s * moment[0][1]], [s * moment[1][0], s * moment[1][1]]])
+            })
+            .collect()
     }
 
     fn stable_time_step(&self) -> f64 {
@@ -756,45 +927,110 @@ impl Simulation {
         1000.0 * strain + 10.0 * self.kinetic_energy()
     }
 
+    /// Changes the particles' roles (births, deaths, failures, carried loads) with the
+    /// state before the change kept in equilibrium: the state as it was — born particles
+    /// still carrying what they carried as voids, dead ones as carriers of the stress they
+    /// had — is evaluated in the new topology, and its out-of-balance force, which the
+    /// continuum does not have, is cancelled by a constant per-particle force. Only the
+    /// change then loads the model: a lining born stress-free beside rock at σ0 + Δσ2 feels
+    /// the released support (cases.md 'Stages', superposition), not the discretisation
+    /// error of the rock's large hoop stress against the lining's small one; a failed
+    /// particle releases exactly the stress it carried.
+    pub(crate) fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
+        let old_phase = self.model.particles.phase.clone();
+        let old_stress = self.model.particles.stress.clone();
+        apply(&mut self.model);
+        let p = &mut self.model.particles;
+        let new_stress = p.stress.clone();
+        for i in 0..p.len() {
+            if old_phase[i] != p.phase[i] || p.phase[i] == Phase::Void {
+                p.stress[i] = old_stress[i];
+            }
+        }
+        self.refresh_points();
+        self.rebuild_neighbours();
+        self.compute_pair_kernel();
+        self.stage_points.clone_from(&self.points);
+        self.carried_force.iter_mut().for_each(|c| *c = [0.0; 2]);
+        self.evaluate();
+        let p = &mut self.model.particles;
+        for i in 0..p.len() {
+            self.carried_force[i] = if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
+        }
+        p.stress = new_stress;
+        self.refresh_points();
+    }
+
     /// Runs every stage of the model.
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
         let stages = self.model.stages.clone();
         let mut summaries = Vec::new();
-        for (k, stage) in stages.iter().enumerate() {
-            self.model.apply_stage(stage);
-            if k > 0 && !stage.actions.is_empty() {
-                self.refresh_points();
-                self.rebuild_neighbours();
-                self.compute_pair_kernel();
+        let mut fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
+        let result = (|| {
+            for (k, stage) in stages.iter().enumerate() {
+                if k > 0 && !stage.actions.is_empty() {
+                    self.change_topology(|model| model.apply_stage(stage));
+                } else {
+                    self.model.apply_stage(stage);
+                }
+                observer.stage_started(self, k);
+                let Some(fr) = fracturing.as_mut() else {
+                    summaries.push(self.relax(k, &stage.name, Relaxation::LoadCase, observer)?);
+                    continue;
+                };
+                if k + 1 == stages.len() {
+                    fr.pressurize(self, k, observer, &mut summaries)?;
+                } else {
+                    summaries.push(self.relax(k, &stage.name, Relaxation::LoadCase, observer)?);
+                    if fr.settle(self, k, &stage.name, observer, &mut summaries)? {
+                        fr.failed_through_in(&stage.name);
+                        break;
+                    }
+                }
             }
-            observer.stage_started(self, k);
-            let summary = self.run_stage(k, &stage.name, observer)?;
-            observer.stage_finished(self, &summary);
-            let converged = summary.converged;
-            summaries.push(summary.clone());
-            if !converged {
-                return Err(SolverError::StepLimit {
-                    stage: summary.name,
-                    steps: summary.steps,
-                    residual: summary.residual,
-                    tolerance: self.model.scene.solver.tolerance,
-                });
-            }
-        }
-        Ok(summaries)
+            Ok(())
+        })();
+        self.fracture = fracturing.map(|f| f.result);
+        result.map(|_| summaries)
     }
 
-    fn run_stage(&mut self, index: usize, name: &str, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
+    /// Relaxes the current state to equilibrium as stage `index` (label `name`).
+    pub(crate) fn relax(&mut self, index: usize, name: &str, kind: Relaxation, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
+        let summary = self.run_stage(index, name, kind, observer)?;
+        if kind == Relaxation::LoadCase {
+            self.load_case_reference = self.stage_force_reference;
+        }
+        observer.stage_finished(self, &summary);
+        if !summary.converged {
+            return Err(SolverError::StepLimit {
+                stage: summary.name,
+                steps: summary.steps,
+                residual: summary.residual,
+                tolerance: self.model.scene.solver.tolerance,
+            });
+        }
+        Ok(summary)
+    }
+
+    fn run_stage(&mut self, index: usize, name: &str, kind: Relaxation, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
         let started = Instant::now();
         let solver = self.model.scene.solver.clone();
         let ramp = index == 0 && self.load_factor < 1.0;
         let dynamic = solver.mode == Mode::Dynamic;
+        self.refresh_points();
+        self.stage_points.clone_from(&self.points);
         self.evaluate();
         self.energy_bound = self.compute_energy_bound();
-        self.stage_force_reference = self.force_norm();
+        let load_case = kind == Relaxation::LoadCase;
+        self.remove_net_force = !load_case && !dynamic && !self.model.boundary.restrains_rigid_motion();
+        // after failures the release is local: equilibrium is measured against the force
+        // scale of the load case it belongs to, not against the small local imbalance
+        self.stage_force_reference = if load_case { self.force_norm() } else { self.force_norm().max(self.load_case_reference) };
         self.previous_kinetic_energy = self.kinetic_energy();
         let tiny = 1e-12 * self.reference_force_scale();
-        if !dynamic && !self.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
+        // a load case must balance on a model without supports; a release after failures
+        // is not a load case
+        if load_case && !dynamic && !self.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
             let p = &self.model.particles;
             let (mut net, mut total) = ([0.0; 2], 0.0);
             for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
@@ -892,6 +1128,23 @@ impl Simulation {
         let d = self.model.scene.domain;
         std::f64::consts::PI * cs / d.width.max(d.height)
     }
+}
+
+/// A Bᵀ for 2×2 matrices.
+fn times_transpose(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let mut c = [[0.0; 2]; 2];
+    for (r, row) in c.iter_mut().enumerate() {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = a[r][0] * b[k][0] + a[r][1] * b[k][1];
+        }
+    }
+    c
+}
+
+/// M a for a 2×2 matrix and a vector.
+#[inline]
+fn apply(m: &[[f64; 2]; 2], a: [f64; 2]) -> [f64; 2] {
+    [m[0][0] * a[0] + m[0][1] * a[1], m[1][0] * a[0] + m[1][1] * a[1]]
 }
 
 /// Largest singular value of a 2×2 matrix.

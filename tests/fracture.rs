@@ -1,0 +1,178 @@
+//! Fracture suite (run with `cargo test --release --test fracture`): brittle failure,
+//! water following the cracks, heterogeneity and the quasi-static pressurization of
+//! paper §3–§4 on the built-in fracturing scenes.
+//!
+//! 1. The pressurized crack block: nothing fails below the initiation pressure; above
+//!    it the crack grows from both tips along the crack line, in tension, and the
+//!    failed particles connected to the crack are wet.
+//! 2. Weibull heterogeneity: same seed → the same result on 1 and 2 threads; another
+//!    seed → another field with the same statistics.
+//! 3. The homogeneous lining's initiation pressure against the FEM first-crack pressure.
+
+use iksph::builtin::scene_text;
+use iksph::fracture::Group;
+use iksph::model::Model;
+use iksph::particles::{FailureMode, Phase};
+use iksph::pressurization::FractureResult;
+use iksph::scene::Scene;
+use iksph::solver::{Silent, Simulation};
+
+fn run(scene: &str, overrides: &[&str]) -> Simulation {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(scene_text(scene).expect("built-in scene"), &o).unwrap_or_else(|e| panic!("{e}"));
+    let threads = scene.solver.threads;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(Model::build(&scene).unwrap());
+        sim.run(&mut Silent).unwrap_or_else(|e| panic!("{e}"));
+        sim
+    })
+}
+
+fn result(sim: &Simulation) -> &FractureResult {
+    sim.fracture.as_ref().expect("a fracturing scene has a fracture result")
+}
+
+/// The crack block at dx = 0.02 m (a = 5 dx), residual 1e-3: 2500 particles.
+const CRACK_BLOCK: [&str; 2] = ["domain.dx=0.02", "solver.tolerance=1e-3"];
+
+#[test]
+fn pressurized_crack_grows_from_both_tips_in_tension() {
+    let sim = run("crack-block-fracture", &CRACK_BLOCK);
+    let r = result(&sim);
+    let a = 0.1;
+    let p_i = r.initiation_pressure.expect("the crack must start to grow below p_max = 5 MPa");
+    // measured 1.6 MPa at dx 0.02 (σ_t = 3 MPa); below it nothing failed
+    for &(p, failed) in &r.curve {
+        if p < p_i {
+            assert_eq!(failed, 0, "a failure at {p} Pa, below the initiation pressure {p_i} Pa");
+        }
+    }
+    assert!(r.curve.iter().any(|&(p, _)| p < p_i), "at least one increment below initiation");
+    let first = r.first_failure.as_ref().unwrap();
+    assert!((first.position[0].abs() - a).abs() < 2.0 * 0.02 && first.position[1].abs() < 0.02, "first failure at a tip: {first:?}");
+    let (mut left, mut right) = (0, 0);
+    for f in &r.failures {
+        assert_eq!(f.mode, "tensile", "{f:?}");
+        assert!(f.position[0].abs() > a, "failure between the tips: {f:?}");
+        // the crack line: within a few particle rows of y = 0, and nearer it than to its tip's x
+        assert!(f.position[1].abs() <= 0.1, "off the crack line: {f:?}");
+        if f.position[0] < 0.0 { left += 1 } else { right += 1 }
+    }
+    assert_eq!(left, right, "symmetric growth");
+    // water follows: every failed particle of this connected crack is wet
+    let p = &sim.model.particles;
+    for i in (0..p.len()).filter(|&i| p.failure[i] != FailureMode::None) {
+        assert_eq!(p.group[i], Group::Water, "failed particle {i} at {:?} is dry", p.reference[i]);
+        assert_eq!(p.phase[i], Phase::Void);
+        assert_eq!(p.xi(i), 0.0);
+    }
+}
+
+fn moduli_statistics(sim: &Simulation) -> (f64, f64) {
+    let p = &sim.model.particles;
+    let g: Vec<f64> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid || p.failure[i] != FailureMode::None).map(|i| p.shear_modulus[i]).collect();
+    let mean = g.iter().sum::<f64>() / g.len() as f64;
+    let sd = (g.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / g.len() as f64).sqrt();
+    (mean, sd / mean)
+}
+
+#[test]
+fn heterogeneous_block_is_reproducible_and_seed_dependent() {
+    let het = ["materials.block.weibull_shape=5.0", "fracture.max_failed=10"];
+    let with = |extra: &[&str]| {
+        let mut o: Vec<&str> = CRACK_BLOCK.to_vec();
+        o.extend_from_slice(&het);
+        o.extend_from_slice(extra);
+        run("crack-block-fracture", &o)
+    };
+    let one = with(&["solver.threads=1", "fracture.seed=11"]);
+    let two = with(&["solver.threads=2", "fracture.seed=11"]);
+    let other = with(&["solver.threads=2", "fracture.seed=12"]);
+    assert_eq!(one.model.particles.stress, two.model.particles.stress, "1 and 2 threads differ");
+    assert_eq!(result(&one), result(&two));
+    assert_ne!(one.model.particles.shear_modulus, other.model.particles.shear_modulus);
+    // both fields have the Weibull(m = 5) statistics of G = E/(2(1+ν)): mean G of the table
+    // within 4 standard errors (cv/√2500 = 0.46 %), cv 0.229 within 10 % (2500 samples)
+    let g_table = 10.0e9 / 2.5;
+    for sim in [&one, &other] {
+        let (mean, cv) = moduli_statistics(sim);
+        assert!((mean / g_table - 1.0).abs() < 4.0 * 0.229 / 50.0, "mean G {mean}");
+        assert!((cv / 0.229 - 1.0).abs() < 0.1, "cv {cv}");
+    }
+}
+
+/// Case JSON and `fenics_ref first-crack` for a scene: (pressure Pa, zone, mode).
+fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
+    let in_ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "0" && v.to_lowercase() != "false");
+    let py = match iksph::verify::python() {
+        Ok(p) => p,
+        Err(e) if in_ci => panic!("CI is set and the FEM venv is missing: {e}"),
+        Err(e) => {
+            eprintln!("SKIPPED the FEM first-crack check: {e} (set CI=true to make this a failure)");
+            return None;
+        }
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("case.json");
+    iksph::casejson::write_case_json(scene, None, &case).unwrap();
+    let out = std::process::Command::new(py)
+        .args(["-m", "fenics_ref", "first-crack", "--case"])
+        .arg(&case)
+        .current_dir(iksph::verify::repo_root())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "first-crack: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    Some((v["pressure"].as_f64().unwrap(), v["zone"].as_str().unwrap().replace('_', "-"), v["mode"].as_str().unwrap().to_string()))
+}
+
+/// The homogeneous lining (m = inf) of the lined tunnel on the 30 m model at dx = 0.3 m
+/// (two to three particles across the 0.6 m lining; lining stresses 8.3 % off the FEM,
+/// `reference/crosscheck.toml`): SPH initiation pressure against the FEM first-crack
+/// pressure of the same model. Increments of 0.1 MPa from 1.0 MPa (the elastic design
+/// pressure) until the first failure.
+///
+/// Measured 2026-12-13: FEM 1.940 MPa, tensile, invert inner face (0.147, −3.295);
+/// SPH (1.6, 1.7] MPa, tensile, at the invert (±0.75, −3.45) and the vault (±0.75, 3.45)
+/// in the same increment (FEM vault: 2.030 MPa). |1.7 − 1.94|/1.94 = 12.4 %. Bound: the
+/// measured difference plus the increment's resolution Δp/p = 5 % plus 25 % of the
+/// measured difference: 20.5 %. The SPH criterion is evaluated at particle centres,
+/// 0.15 m inside the inner face, and the hoop stress there is a small difference of the
+/// stage-3 compression and the pressure's tension, so the initiation pressure
+/// amplifies the lining's stress error.
+#[test]
+fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
+    let overrides = [
+        "domain.width=30.0",
+        "domain.height=30.0",
+        "domain.dx=0.3",
+        "materials.lining.weibull_shape=inf",
+        "fracture.pressure_start=1.0e6",
+        "fracture.pressure_step=0.1e6",
+        "fracture.max_failed=1",
+    ];
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(scene_text("lined-tunnel-fracture").unwrap(), &o).unwrap();
+    let Some((p_fem, zone_fem, mode_fem)) = fem_first_crack(&scene) else { return };
+    let sim = run("lined-tunnel-fracture", &overrides);
+    let r = result(&sim);
+    let p_sph = r.initiation_pressure.expect("the homogeneous lining must crack below p_max");
+    assert!(!r.initiation_at_first_increment, "initiation at the first increment: lower fracture.pressure_start");
+    assert_eq!(r.failed_before_pressurization, 0);
+    let at_initiation: Vec<_> = r.failures.iter().filter(|f| f.pressure == p_sph).collect();
+    println!(
+        "FEM first crack {:.3} MPa {mode_fem} at the {zone_fem}; SPH initiation in ({:.3}, {:.3}] MPa: {:?}",
+        p_fem / 1e6,
+        (p_sph - r.pressure_step) / 1e6,
+        p_sph / 1e6,
+        at_initiation.iter().map(|f| (f.position, f.mode, f.zone)).collect::<Vec<_>>()
+    );
+    let difference = (p_sph - p_fem).abs() / p_fem;
+    assert!(difference <= 0.205, "SPH {p_sph} Pa against FEM {p_fem} Pa: {difference:.3}");
+    assert!(at_initiation.iter().all(|f| f.mode == mode_fem), "mode differs from the FEM's {mode_fem}");
+    assert!(
+        at_initiation.iter().any(|f| f.zone.map(|z| z.name()) == Some(zone_fem.as_str())),
+        "the FEM's first-crack zone {zone_fem} is not among SPH's first failures"
+    );
+}
