@@ -151,7 +151,7 @@ fn set_water_pressure(sim: &mut Simulation, pressure: f64) {
     }
 }
 
-/// The fracturing state carried through a run.
+/// The fracturing state carried through a run (the protocol of the module docs).
 pub struct Fracturing {
     /// The result so far.
     pub result: FractureResult,
@@ -164,6 +164,31 @@ impl Fracturing {
     pub fn new(sim: &Simulation) -> Fracturing {
         let step = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.pressure_step);
         Fracturing { result: FractureResult { pressure_step: step, ..Default::default() }, pressure: 0.0, increment: 0 }
+    }
+
+    /// Sets the water pressure the records carry (paper-steps runs).
+    pub fn set_pressure(&mut self, pressure: f64) {
+        self.pressure = pressure;
+    }
+
+    /// After one step of a paper-steps run: the failures at the current state, and
+    /// whether the lining has failed through (recorded once, with the water pressure).
+    pub fn fail_and_record(&mut self, sim: &mut Simulation, stage: &str) {
+        if self.fail(sim, stage) > 0 && self.result.failure_pressure.is_none() && self.result.failed_through_before_pressurization.is_none() && failed_through(sim, &lining(sim)) {
+            if self.pressure > 0.0 {
+                self.result.failure_pressure = Some(self.pressure);
+            } else {
+                self.result.failed_through_before_pressurization = Some(stage.to_string());
+            }
+        }
+    }
+
+    /// The result of a paper-steps run (no pressure search: initiation and failure are at
+    /// the one water pressure applied).
+    pub fn finish_paper_steps(mut self) -> FractureResult {
+        self.result.pressure_step = 0.0;
+        self.result.stopped_by = "paper step schedule completed".into();
+        self.result
     }
 
     /// Marks the particles that fail at the current state, lets water into the fissures
@@ -285,8 +310,8 @@ impl Fracturing {
         Ok(false)
     }
 
-    /// The increments of the last stage (already applied and relaxed once at p = 0 is not
-    /// needed: the first relaxation is at p = Δp).
+    /// The pressure increments of the last stage (whose actions are applied): p = p_start + k Δp,
+    /// k = 1, 2, …, each relaxed and settled.
     pub fn pressurize(
         &mut self,
         sim: &mut Simulation,

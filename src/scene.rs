@@ -261,6 +261,10 @@ pub enum Mode {
     QuasiStatic,
     /// Explicit dynamics for `duration` seconds per stage, no damping unless set.
     Dynamic,
+    /// The paper's step schedule (§5.3): each stage runs exactly `stage_steps` steps of
+    /// damped relaxation (balance 4000, excavation at 4000, lining at 5000, water at 6000),
+    /// failure checked after every step, the water at its full pressure.
+    PaperSteps,
 }
 
 /// Numerical settings (every key optional).
@@ -294,6 +298,8 @@ pub struct SolverSettings {
     pub mode: Mode,
     /// Duration of each stage in dynamic mode (s).
     pub duration: f64,
+    /// Steps of each stage in `paper-steps` mode (the last entry repeats).
+    pub stage_steps: Vec<u64>,
     /// Damping of the relaxation.
     pub damping: Damping,
     /// Fraction of critical damping of the lowest mode (viscous damping).
@@ -327,6 +333,7 @@ impl Default for SolverSettings {
             energy: false,
             mode: Mode::QuasiStatic,
             duration: 0.0,
+            stage_steps: vec![4000, 1000, 1000, 4000],
             damping: Damping::Viscous,
             damping_ratio: 1.0,
             tolerance: 1e-4,
@@ -369,6 +376,9 @@ impl SolverSettings {
         }
         if self.max_steps == 0 {
             return Err("solver.max_steps = 0 must be positive".into());
+        }
+        if self.mode == Mode::PaperSteps && (self.stage_steps.is_empty() || self.stage_steps.contains(&0)) {
+            return Err(format!("solver.stage_steps = {:?} must be a non-empty list of positive step counts", self.stage_steps));
         }
         if self.mode == Mode::Dynamic && self.duration <= 0.0 {
             return Err(format!("solver.duration = {} must be positive in dynamic mode", self.duration));

@@ -202,6 +202,18 @@ pub struct Simulation {
     pub modules: Vec<String>,
     /// Failures and critical pressures of a fracturing run (scenes with `[fracture]`).
     pub fracture: Option<FractureResult>,
+    /// The fracturing state while a paper-steps run checks failures after every step.
+    fracturing: Option<Fracturing>,
+}
+
+/// The largest water pressure of the model (water particles and cracks), Pa.
+fn water_pressure(model: &Model) -> f64 {
+    let p = &model.particles;
+    (0..p.len())
+        .filter(|&i| p.group[i] == Group::Water)
+        .map(|i| -p.stress[i].xx)
+        .chain(model.cracks.iter().map(|c| c.pressure))
+        .fold(0.0, f64::max)
 }
 
 /// What a relaxation is for.
@@ -312,6 +324,7 @@ impl Simulation {
             previous_kinetic_energy: 0.0,
             energy_bound: f64::INFINITY,
             fracture: None,
+            fracturing: None,
             modules,
             model,
         };
@@ -965,6 +978,9 @@ impl Simulation {
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
         let stages = self.model.stages.clone();
         let mut summaries = Vec::new();
+        if self.model.scene.solver.mode == Mode::PaperSteps {
+            return self.run_paper_steps(observer);
+        }
         let mut fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
         let result = (|| {
             for (k, stage) in stages.iter().enumerate() {
@@ -994,6 +1010,38 @@ impl Simulation {
         result.map(|_| summaries)
     }
 
+    /// The paper's step schedule: every stage a fixed number of steps, failure checked
+    /// after each step, the water at its full pressure from the operation stage on.
+    fn run_paper_steps(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
+        let stages = self.model.stages.clone();
+        let mut summaries = Vec::new();
+        self.fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
+        let mut result = Ok(());
+        for (k, stage) in stages.iter().enumerate() {
+            if k > 0 && !stage.actions.is_empty() {
+                self.change_topology(|model| model.apply_stage(stage));
+            } else {
+                self.model.apply_stage(stage);
+            }
+            if let Some(f) = self.fracturing.as_mut() {
+                f.set_pressure(water_pressure(&self.model));
+            }
+            observer.stage_started(self, k);
+            match self.run_stage(k, &stage.name, Relaxation::LoadCase, observer) {
+                Ok(summary) => {
+                    observer.stage_finished(self, &summary);
+                    summaries.push(summary);
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
+        self.fracture = self.fracturing.take().map(|f| f.finish_paper_steps());
+        result.map(|_| summaries)
+    }
+
     /// Relaxes the current state to equilibrium as stage `index` (label `name`).
     pub(crate) fn relax(&mut self, index: usize, name: &str, kind: Relaxation, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
         let summary = self.run_stage(index, name, kind, observer)?;
@@ -1017,6 +1065,7 @@ impl Simulation {
         let solver = self.model.scene.solver.clone();
         let ramp = index == 0 && self.load_factor < 1.0;
         let dynamic = solver.mode == Mode::Dynamic;
+        let fixed_steps = (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
         self.refresh_points();
         self.stage_points.clone_from(&self.points);
         self.evaluate();
@@ -1046,10 +1095,10 @@ impl Simulation {
         let first_step = self.step;
         let mut omega = self.lowest_frequency_estimate();
         let mut residual = if self.stage_force_reference > tiny { 1.0 } else { 0.0 };
-        let mut converged = !dynamic && !ramp && residual <= solver.tolerance;
+        let mut converged = !dynamic && !ramp && fixed_steps.is_none() && residual <= solver.tolerance;
         while !converged {
             let local = self.step - first_step;
-            if local >= solver.max_steps {
+            if local >= solver.max_steps && fixed_steps.is_none() {
                 break;
             }
             if ramp {
@@ -1082,8 +1131,16 @@ impl Simulation {
                 load_factor: self.load_factor,
             };
             observer.step_done(self, &report);
+            if fixed_steps.is_some()
+                && let Some(mut fracturing) = self.fracturing.take()
+            {
+                fracturing.fail_and_record(self, name);
+                self.fracturing = Some(fracturing);
+            }
             let local = self.step - first_step;
-            converged = if dynamic {
+            converged = if let Some(n) = fixed_steps {
+                local >= n
+            } else if dynamic {
                 self.time >= solver.duration * (index + 1) as f64 - 1e-15
             } else {
                 residual <= solver.tolerance && (!ramp || local >= RAMP_STEPS + HOLD_STEPS)

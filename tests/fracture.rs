@@ -176,3 +176,30 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
         "the FEM's first-crack zone {zone_fem} is not among SPH's first failures"
     );
 }
+
+/// The paper's step schedule (§5.3) as an option: each stage runs exactly its steps
+/// (balance 4000, excavation at 4000, lining at 5000, water at 6000), failures are
+/// checked after every step and recorded with the full water pressure.
+#[test]
+fn paper_step_schedule_runs_fixed_stage_lengths() {
+    let overrides = [
+        "domain.width=30.0",
+        "domain.height=30.0",
+        "domain.dx=0.4",
+        "solver.mode=paper-steps",
+        "materials.lining.weibull_shape=inf",
+        "case.internal_pressure=3.0e6",
+    ];
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(scene_text("lined-tunnel-fracture").unwrap(), &o).unwrap();
+    let mut sim = Simulation::new(Model::build(&scene).unwrap());
+    let stages = sim.run(&mut Silent).unwrap();
+    let steps: Vec<u64> = stages.iter().map(|s| s.steps).collect();
+    assert_eq!(steps, vec![4000, 1000, 1000, 4000]);
+    assert_eq!(sim.step, 10_000);
+    let r = result(&sim);
+    assert_eq!(r.failed_before_pressurization, 0, "the homogeneous lining holds before the water");
+    // 3 MPa is far above the quasi-static initiation pressure (1.7 MPa at dx 0.3)
+    assert!(!r.failures.is_empty(), "nothing failed at 3 MPa");
+    assert!(r.failures.iter().all(|f| f.pressure == 3.0e6 && f.stage == "operation"));
+}
