@@ -26,7 +26,7 @@ use crate::material::mie_gruneisen_pressure;
 use crate::model::Model;
 use crate::neighbours::{NeighbourList, RebuildPolicy, cell_list};
 use crate::particles::Phase;
-use crate::scene::{Damping, InSitu, Kinematics, Mode};
+use crate::scene::{Damping, InSitu, Kinematics, Mode, StageSpec};
 use crate::stress::{Stress, deviatoric_stress_rate, stress_power};
 
 /// Steps of the paper's in-situ load ramp (§5.3).
@@ -984,11 +984,7 @@ impl Simulation {
         let mut fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
         let result = (|| {
             for (k, stage) in stages.iter().enumerate() {
-                if k > 0 && !stage.actions.is_empty() {
-                    self.change_topology(|model| model.apply_stage(stage));
-                } else {
-                    self.model.apply_stage(stage);
-                }
+                self.begin_stage(k, stage);
                 observer.stage_started(self, k);
                 let Some(fr) = fracturing.as_mut() else {
                     summaries.push(self.relax(k, &stage.name, Relaxation::LoadCase, observer)?);
@@ -1010,6 +1006,16 @@ impl Simulation {
         result.map(|_| summaries)
     }
 
+    /// Applies stage k's actions: the first stage's on the model as built, later ones as
+    /// a superposed topology change.
+    fn begin_stage(&mut self, k: usize, stage: &StageSpec) {
+        if k > 0 && !stage.actions.is_empty() {
+            self.change_topology(|model| model.apply_stage(stage));
+        } else {
+            self.model.apply_stage(stage);
+        }
+    }
+
     /// The paper's step schedule: every stage a fixed number of steps, failure checked
     /// after each step, the water at its full pressure from the operation stage on.
     fn run_paper_steps(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
@@ -1018,11 +1024,7 @@ impl Simulation {
         self.fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
         let mut result = Ok(());
         for (k, stage) in stages.iter().enumerate() {
-            if k > 0 && !stage.actions.is_empty() {
-                self.change_topology(|model| model.apply_stage(stage));
-            } else {
-                self.model.apply_stage(stage);
-            }
+            self.begin_stage(k, stage);
             if let Some(f) = self.fracturing.as_mut() {
                 f.set_pressure(water_pressure(&self.model));
             }

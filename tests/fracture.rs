@@ -15,18 +15,25 @@ use iksph::model::Model;
 use iksph::particles::{FailureMode, Phase};
 use iksph::pressurization::FractureResult;
 use iksph::scene::Scene;
-use iksph::solver::{Silent, Simulation};
+use iksph::solver::{Silent, Simulation, StageSummary};
 
-fn run(scene: &str, overrides: &[&str]) -> Simulation {
+fn scene(name: &str, overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let scene = Scene::from_toml(scene_text(scene).expect("built-in scene"), &o).unwrap_or_else(|e| panic!("{e}"));
-    let threads = scene.solver.threads;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    Scene::from_toml(scene_text(name).expect("built-in scene"), &o).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs a scene on its `solver.threads`; the simulation and its stage summaries.
+fn run_scene(scene: &Scene) -> (Simulation, Vec<StageSummary>) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(scene.solver.threads).build().unwrap();
     pool.install(|| {
-        let mut sim = Simulation::new(Model::build(&scene).unwrap());
-        sim.run(&mut Silent).unwrap_or_else(|e| panic!("{e}"));
-        sim
+        let mut sim = Simulation::new(Model::build(scene).unwrap());
+        let stages = sim.run(&mut Silent).unwrap_or_else(|e| panic!("{e}"));
+        (sim, stages)
     })
+}
+
+fn run(name: &str, overrides: &[&str]) -> Simulation {
+    run_scene(&scene(name, overrides)).0
 }
 
 fn result(sim: &Simulation) -> &FractureResult {
@@ -152,10 +159,9 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
         "fracture.pressure_step=0.1e6",
         "fracture.max_failed=1",
     ];
-    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let scene = Scene::from_toml(scene_text("lined-tunnel-fracture").unwrap(), &o).unwrap();
+    let scene = scene("lined-tunnel-fracture", &overrides);
     let Some((p_fem, zone_fem, mode_fem)) = fem_first_crack(&scene) else { return };
-    let sim = run("lined-tunnel-fracture", &overrides);
+    let (sim, _) = run_scene(&scene);
     let r = result(&sim);
     let p_sph = r.initiation_pressure.expect("the homogeneous lining must crack below p_max");
     assert!(!r.initiation_at_first_increment, "initiation at the first increment: lower fracture.pressure_start");
@@ -190,10 +196,7 @@ fn paper_step_schedule_runs_fixed_stage_lengths() {
         "materials.lining.weibull_shape=inf",
         "case.internal_pressure=3.0e6",
     ];
-    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let scene = Scene::from_toml(scene_text("lined-tunnel-fracture").unwrap(), &o).unwrap();
-    let mut sim = Simulation::new(Model::build(&scene).unwrap());
-    let stages = sim.run(&mut Silent).unwrap();
+    let (sim, stages) = run_scene(&scene("lined-tunnel-fracture", &overrides));
     let steps: Vec<u64> = stages.iter().map(|s| s.steps).collect();
     assert_eq!(steps, vec![4000, 1000, 1000, 4000]);
     assert_eq!(sim.step, 10_000);
