@@ -68,11 +68,7 @@ impl Kirsch {
     pub fn stress(&self, p: [f64; 2]) -> PlaneStress {
         let (r, theta) = polar_coordinates(p, self.centre);
         if is_inside_radius(r, self.radius) {
-            return PlaneStress {
-                sxx: f64::NAN,
-                syy: f64::NAN,
-                sxy: f64::NAN,
-            };
+            return PlaneStress { sxx: f64::NAN, syy: f64::NAN, sxy: f64::NAN };
         }
         let mean = 0.5 * (self.far_sxx + self.far_syy);
         let deviator = 0.5 * (self.far_sxx - self.far_syy);
@@ -98,27 +94,15 @@ impl Kirsch {
         let a2 = (self.radius / r).powi(2);
         let scale = self.radius * self.radius / (2.0 * shear_modulus * r);
         let (sin2, cos2) = (2.0 * theta).sin_cos();
-        let u_r =
-            scale * (mean + self.internal_pressure + deviator * (4.0 * (1.0 - nu) - a2) * cos2);
+        let u_r = scale * (mean + self.internal_pressure + deviator * (4.0 * (1.0 - nu) - a2) * cos2);
         let u_t = -scale * deviator * (2.0 * (1.0 - 2.0 * nu) + a2) * sin2;
         polar_to_cartesian(u_r, u_t, theta)
     }
 
     /// Plane-strain displacement of the intact plate under the uniform far field, zero at `centre` and without rotation: u = ε0·(p − centre); Hooke's law.
     pub fn far_field_displacement(&self, p: [f64; 2], e: f64, nu: f64) -> [f64; 2] {
-        let strain = plane_strain_strain(
-            &PlaneStress {
-                sxx: self.far_sxx,
-                syy: self.far_syy,
-                sxy: 0.0,
-            },
-            e,
-            nu,
-        );
-        [
-            strain[0] * (p[0] - self.centre[0]),
-            strain[1] * (p[1] - self.centre[1]),
-        ]
+        let strain = plane_strain_strain(&PlaneStress { sxx: self.far_sxx, syy: self.far_syy, sxy: 0.0 }, e, nu);
+        [strain[0] * (p[0] - self.centre[0]), strain[1] * (p[1] - self.centre[1])]
     }
 }
 
@@ -153,11 +137,7 @@ impl Lame {
         if !self.is_in_wall(r) {
             return None;
         }
-        Some(polar_to_cartesian(
-            self.radial_displacement(r, e, nu),
-            0.0,
-            theta,
-        ))
+        Some(polar_to_cartesian(self.radial_displacement(r, e, nu), 0.0, theta))
     }
 
     fn is_in_wall(&self, r: f64) -> bool {
@@ -224,8 +204,7 @@ impl LinedCircular {
             return self.lining().displacement(p, self.lining_e, self.lining_nu);
         }
         let rock_shear_modulus = self.rock_e / (2.0 * (1.0 + self.rock_nu));
-        let u_r =
-            self.contact_pressure() * self.outer_radius.powi(2) / (2.0 * rock_shear_modulus * r);
+        let u_r = self.contact_pressure() * self.outer_radius.powi(2) / (2.0 * rock_shear_modulus * r);
         Some(polar_to_cartesian(u_r, 0.0, theta))
     }
 
@@ -258,8 +237,7 @@ impl Griffith {
         let root = self.root(z);
         let load = self.pressure + self.remote_syy;
         let potential = z.div(root).scale(load).sub(Complex::real(self.pressure));
-        let derivative =
-            Complex::real(-load * self.half_length.powi(2)).div(root.mul(root).mul(root));
+        let derivative = Complex::real(-load * self.half_length.powi(2)).div(root.mul(root).mul(root));
         let y = z.im;
         PlaneStress {
             sxx: potential.re - y * derivative.im + (self.remote_sxx - self.remote_syy),
@@ -277,17 +255,11 @@ impl Griffith {
         let integral = root.scale(load).sub(z.scale(self.pressure));
         let shear_modulus = e / (2.0 * (1.0 + nu));
         let y = z.im;
-        let extra = PlaneStress {
-            sxx: self.remote_sxx - self.remote_syy,
-            syy: 0.0,
-            sxy: 0.0,
-        };
+        let extra = PlaneStress { sxx: self.remote_sxx - self.remote_syy, syy: 0.0, sxy: 0.0 };
         let strain = plane_strain_strain(&extra, e, nu);
         [
-            ((1.0 - 2.0 * nu) * integral.re - y * potential.im) / (2.0 * shear_modulus)
-                + strain[0] * z.re,
-            (2.0 * (1.0 - nu) * integral.im - y * potential.re) / (2.0 * shear_modulus)
-                + strain[1] * y,
+            ((1.0 - 2.0 * nu) * integral.re - y * potential.im) / (2.0 * shear_modulus) + strain[0] * z.re,
+            (2.0 * (1.0 - nu) * integral.im - y * potential.re) / (2.0 * shear_modulus) + strain[1] * y,
         ]
     }
 
@@ -306,10 +278,7 @@ impl Griffith {
     }
 
     fn local(&self, p: [f64; 2]) -> Complex {
-        Complex {
-            re: p[0] - self.centre[0],
-            im: p[1] - self.centre[1],
-        }
+        Complex { re: p[0] - self.centre[0], im: p[1] - self.centre[1] }
     }
 
     /// √(z² − a²) as √(z − a)·√(z + a) with principal roots: ~z at infinity, cut on [−a, a].
@@ -322,11 +291,7 @@ impl Griffith {
 /// Plane-strain strains (ε_xx, ε_yy, γ_xy) of a stress for an isotropic body that started stress-free (ε_zz = 0).
 fn plane_strain_strain(s: &PlaneStress, e: f64, nu: f64) -> [f64; 3] {
     let factor = (1.0 + nu) / e;
-    [
-        factor * ((1.0 - nu) * s.sxx - nu * s.syy),
-        factor * ((1.0 - nu) * s.syy - nu * s.sxx),
-        2.0 * factor * s.sxy,
-    ]
+    [factor * ((1.0 - nu) * s.sxx - nu * s.syy), factor * ((1.0 - nu) * s.syy - nu * s.sxx), 2.0 * factor * s.sxy]
 }
 
 /// Whether r < radius beyond rounding: a point on a circle computed by cos/sin still counts as on the wall (relative tolerance 1e-12).
@@ -356,35 +321,20 @@ impl Complex {
         Complex { re, im: 0.0 }
     }
     fn add(self, o: Self) -> Self {
-        Complex {
-            re: self.re + o.re,
-            im: self.im + o.im,
-        }
+        Complex { re: self.re + o.re, im: self.im + o.im }
     }
     fn sub(self, o: Self) -> Self {
-        Complex {
-            re: self.re - o.re,
-            im: self.im - o.im,
-        }
+        Complex { re: self.re - o.re, im: self.im - o.im }
     }
     fn scale(self, k: f64) -> Self {
-        Complex {
-            re: k * self.re,
-            im: k * self.im,
-        }
+        Complex { re: k * self.re, im: k * self.im }
     }
     fn mul(self, o: Self) -> Self {
-        Complex {
-            re: self.re * o.re - self.im * o.im,
-            im: self.re * o.im + self.im * o.re,
-        }
+        Complex { re: self.re * o.re - self.im * o.im, im: self.re * o.im + self.im * o.re }
     }
     fn div(self, o: Self) -> Self {
         let d = o.re * o.re + o.im * o.im;
-        Complex {
-            re: (self.re * o.re + self.im * o.im) / d,
-            im: (self.im * o.re - self.re * o.im) / d,
-        }
+        Complex { re: (self.re * o.re + self.im * o.im) / d, im: (self.im * o.re - self.re * o.im) / d }
     }
     /// Principal square root (Re ≥ 0); on the negative real axis an imaginary part of ±0 counts as the upper side (+i√|x|).
     fn sqrt(self) -> Self {
@@ -394,17 +344,11 @@ impl Complex {
         }
         if self.re >= 0.0 {
             let t = (0.5 * (m + self.re)).sqrt();
-            Complex {
-                re: t,
-                im: self.im / (2.0 * t),
-            }
+            Complex { re: t, im: self.im / (2.0 * t) }
         } else {
             let t = (0.5 * (m - self.re)).sqrt();
             let t_signed = if self.im >= 0.0 { t } else { -t };
-            Complex {
-                re: self.im.abs() / (2.0 * t),
-                im: t_signed,
-            }
+            Complex { re: self.im.abs() / (2.0 * t), im: t_signed }
         }
     }
 }
@@ -437,13 +381,7 @@ mod tests {
     const ROCK_NU: f64 = 0.27;
 
     fn kirsch() -> Kirsch {
-        Kirsch {
-            centre: [0.5, -0.3],
-            radius: 3.05,
-            far_sxx: -1.0e6,
-            far_syy: -2.0e6,
-            internal_pressure: 0.4e6,
-        }
+        Kirsch { centre: [0.5, -0.3], radius: 3.05, far_sxx: -1.0e6, far_syy: -2.0e6, internal_pressure: 0.4e6 }
     }
 
     fn lined() -> LinedCircular {
@@ -460,31 +398,16 @@ mod tests {
     }
 
     fn griffith() -> Griffith {
-        Griffith {
-            centre: [0.2, 0.1],
-            half_length: 0.1,
-            pressure: 1.0e6,
-            remote_sxx: -1.0e6,
-            remote_syy: -0.3e6,
-        }
+        Griffith { centre: [0.2, 0.1], half_length: 0.1, pressure: 1.0e6, remote_sxx: -1.0e6, remote_syy: -0.3e6 }
     }
 
     /// Residuals (∂σxx/∂x + ∂σxy/∂y, ∂σxy/∂x + ∂σyy/∂y) by central differences.
-    fn equilibrium_residual(
-        stress: impl Fn([f64; 2]) -> PlaneStress,
-        p: [f64; 2],
-        h: f64,
-    ) -> [f64; 2] {
-        let dx = |f: &dyn Fn(PlaneStress) -> f64| {
-            (f(stress([p[0] + h, p[1]])) - f(stress([p[0] - h, p[1]]))) / (2.0 * h)
-        };
-        let dy = |f: &dyn Fn(PlaneStress) -> f64| {
-            (f(stress([p[0], p[1] + h])) - f(stress([p[0], p[1] - h]))) / (2.0 * h)
-        };
-        [
-            dx(&|s| s.sxx) + dy(&|s| s.sxy),
-            dx(&|s| s.sxy) + dy(&|s| s.syy),
-        ]
+    fn equilibrium_residual(stress: impl Fn([f64; 2]) -> PlaneStress, p: [f64; 2], h: f64) -> [f64; 2] {
+        let dx =
+            |f: &dyn Fn(PlaneStress) -> f64| (f(stress([p[0] + h, p[1]])) - f(stress([p[0] - h, p[1]]))) / (2.0 * h);
+        let dy =
+            |f: &dyn Fn(PlaneStress) -> f64| (f(stress([p[0], p[1] + h])) - f(stress([p[0], p[1] - h]))) / (2.0 * h);
+        [dx(&|s| s.sxx) + dy(&|s| s.sxy), dx(&|s| s.sxy) + dy(&|s| s.syy)]
     }
 
     /// Strains (ε_xx, ε_yy, γ_xy) of a displacement field by central differences.
@@ -492,32 +415,20 @@ mod tests {
         let ux = |q: [f64; 2]| displacement(q)[0];
         let uy = |q: [f64; 2]| displacement(q)[1];
         let d = |f: &dyn Fn([f64; 2]) -> f64, e: [f64; 2]| {
-            (f([p[0] + h * e[0], p[1] + h * e[1]]) - f([p[0] - h * e[0], p[1] - h * e[1]]))
-                / (2.0 * h)
+            (f([p[0] + h * e[0], p[1] + h * e[1]]) - f([p[0] - h * e[0], p[1] - h * e[1]])) / (2.0 * h)
         };
-        [
-            d(&ux, [1.0, 0.0]),
-            d(&uy, [0.0, 1.0]),
-            d(&ux, [0.0, 1.0]) + d(&uy, [1.0, 0.0]),
-        ]
+        [d(&ux, [1.0, 0.0]), d(&uy, [0.0, 1.0]), d(&ux, [0.0, 1.0]) + d(&uy, [1.0, 0.0])]
     }
 
     fn assert_strain_matches(fd: [f64; 3], hooke: [f64; 3], scale: f64, what: &str) {
         for k in 0..3 {
-            assert!(
-                (fd[k] - hooke[k]).abs() < 1e-6 * scale,
-                "{what}: component {k}: fd {fd:?} vs Hooke {hooke:?}"
-            );
+            assert!((fd[k] - hooke[k]).abs() < 1e-6 * scale, "{what}: component {k}: fd {fd:?} vs Hooke {hooke:?}");
         }
     }
 
     #[test]
     fn principal_and_polar_rotations() {
-        let s = PlaneStress {
-            sxx: -1.0e6,
-            syy: 3.0e6,
-            sxy: 1.5e6,
-        };
+        let s = PlaneStress { sxx: -1.0e6, syy: 3.0e6, sxy: 1.5e6 };
         let (s1, s3) = s.principal();
         assert_relative_eq!(s1, 1.0e6 + 2.5e6, max_relative = 1e-14);
         assert_relative_eq!(s3, 1.0e6 - 2.5e6, max_relative = 1e-14);
@@ -548,8 +459,8 @@ mod tests {
             let (rr, tt, rt) = k.stress(at(k.radius)).polar(at(k.radius), k.centre);
             assert_relative_eq!(rr, -k.internal_pressure, epsilon = 1e-6);
             assert!(rt.abs() < 1e-6);
-            let hoop = k.far_sxx + k.far_syy - 2.0 * (k.far_sxx - k.far_syy) * (2.0 * theta).cos()
-                + k.internal_pressure;
+            let hoop =
+                k.far_sxx + k.far_syy - 2.0 * (k.far_sxx - k.far_syy) * (2.0 * theta).cos() + k.internal_pressure;
             assert_relative_eq!(tt, hoop, epsilon = 1e-6);
             let far = k.stress(at(100.0 * k.radius));
             assert!((far.sxx - k.far_sxx).abs() < 1e-3 * 2.0e6);
@@ -557,10 +468,7 @@ mod tests {
             assert!(far.sxy.abs() < 1e-3 * 2.0e6);
         }
         // Classic hole values without pressure: σθ = 3σy − σx at θ = 0 and 3σx − σy at θ = 90°.
-        let plain = Kirsch {
-            internal_pressure: 0.0,
-            ..k
-        };
+        let plain = Kirsch { internal_pressure: 0.0, ..k };
         let side = plain.stress([k.centre[0] + k.radius, k.centre[1]]);
         assert_relative_eq!(side.syy, 3.0 * k.far_syy - k.far_sxx, epsilon = 1e-6);
         let top = plain.stress([k.centre[0], k.centre[1] + k.radius]);
@@ -576,30 +484,15 @@ mod tests {
         for _ in 0..200 {
             let p = rng.point_in_ring(k.centre, 1.05 * k.radius, 6.0 * k.radius);
             let res = equilibrium_residual(|q| k.stress(q), p, 1e-4);
-            assert!(
-                res[0].abs() < 1e-6 * 2.0e6 / k.radius && res[1].abs() < 1e-6 * 2.0e6 / k.radius,
-                "{p:?}: {res:?}"
-            );
+            assert!(res[0].abs() < 1e-6 * 2.0e6 / k.radius && res[1].abs() < 1e-6 * 2.0e6 / k.radius, "{p:?}: {res:?}");
             // The hole-induced displacement carries the stress change from the far field.
             let fd = strain_of(|q| k.displacement(q, ROCK_E, ROCK_NU), p, 1e-3);
             let s = k.stress(p);
-            let change = PlaneStress {
-                sxx: s.sxx - k.far_sxx,
-                syy: s.syy - k.far_syy,
-                sxy: s.sxy,
-            };
-            assert_strain_matches(
-                fd,
-                plane_strain_strain(&change, ROCK_E, ROCK_NU),
-                2.0e6 / ROCK_E,
-                "perturbation",
-            );
+            let change = PlaneStress { sxx: s.sxx - k.far_sxx, syy: s.syy - k.far_syy, sxy: s.sxy };
+            assert_strain_matches(fd, plane_strain_strain(&change, ROCK_E, ROCK_NU), 2.0e6 / ROCK_E, "perturbation");
             // The total displacement carries the total stress.
             let total = |q: [f64; 2]| {
-                let (u, v) = (
-                    k.displacement(q, ROCK_E, ROCK_NU),
-                    k.far_field_displacement(q, ROCK_E, ROCK_NU),
-                );
+                let (u, v) = (k.displacement(q, ROCK_E, ROCK_NU), k.far_field_displacement(q, ROCK_E, ROCK_NU));
                 [u[0] + v[0], u[1] + v[1]]
             };
             assert_strain_matches(
@@ -611,32 +504,18 @@ mod tests {
         }
         // The hole-induced displacement decays like 1/r.
         let magnitude = |r: f64| {
-            let u = k.displacement(
-                [k.centre[0] + r * 0.6, k.centre[1] + r * 0.8],
-                ROCK_E,
-                ROCK_NU,
-            );
+            let u = k.displacement([k.centre[0] + r * 0.6, k.centre[1] + r * 0.8], ROCK_E, ROCK_NU);
             u[0].hypot(u[1])
         };
-        assert_relative_eq!(
-            magnitude(2.0e3 * k.radius) / magnitude(1.0e3 * k.radius),
-            0.5,
-            max_relative = 1e-6
-        );
+        assert_relative_eq!(magnitude(2.0e3 * k.radius) / magnitude(1.0e3 * k.radius), 0.5, max_relative = 1e-6);
     }
 
     #[test]
     fn kirsch_convergence_sign() {
         // Compressive far field, no pressure: the wall moves inwards.
-        let k = Kirsch {
-            internal_pressure: 0.0,
-            ..kirsch()
-        };
+        let k = Kirsch { internal_pressure: 0.0, ..kirsch() };
         for theta in [0.0f64, 0.7, PI / 2.0, 2.5] {
-            let p = [
-                k.centre[0] + k.radius * theta.cos(),
-                k.centre[1] + k.radius * theta.sin(),
-            ];
+            let p = [k.centre[0] + k.radius * theta.cos(), k.centre[1] + k.radius * theta.sin()];
             let u = k.displacement(p, ROCK_E, ROCK_NU);
             assert!(u[0] * theta.cos() + u[1] * theta.sin() < 0.0);
         }
@@ -654,14 +533,8 @@ mod tests {
         let (e, nu) = (28.0e9, 0.2);
         for theta in [0.0, 1.0, 2.0, 4.0] {
             let at = |r: f64| [1.0 + r * f64::cos(theta), 1.0 + r * f64::sin(theta)];
-            let (rr_a, _, rt_a) = lame
-                .stress(at(2.0))
-                .expect("wall")
-                .polar(at(2.0), lame.centre);
-            let (rr_b, _, rt_b) = lame
-                .stress(at(3.0))
-                .expect("wall")
-                .polar(at(3.0), lame.centre);
+            let (rr_a, _, rt_a) = lame.stress(at(2.0)).expect("wall").polar(at(2.0), lame.centre);
+            let (rr_b, _, rt_b) = lame.stress(at(3.0)).expect("wall").polar(at(3.0), lame.centre);
             assert_relative_eq!(rr_a, -2.0e6, epsilon = 1e-6);
             assert_relative_eq!(rr_b, -0.5e6, epsilon = 1e-6);
             assert!(rt_a.abs() < 1e-6 && rt_b.abs() < 1e-6);
@@ -686,39 +559,21 @@ mod tests {
         // cases.md numbers: a = 2.45, b = 3.05, C25 in rock III, p = 1 MPa.
         let k = 28.0e9 * 1.27 / (10.0e9 * 1.2);
         let (a2, b2) = (2.45f64.powi(2), 3.05f64.powi(2));
-        assert_relative_eq!(
-            q,
-            2.0 * 0.8 * 1.0e6 * a2 / (0.6 * b2 + a2 + k * (b2 - a2)),
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(q, 2.0 * 0.8 * 1.0e6 * a2 / (0.6 * b2 + a2 + k * (b2 - a2)), max_relative = 1e-14);
         assert!(q > 0.0 && q < l.internal_pressure);
         for theta in [0.0, 0.4, 1.9, 3.5, 5.0] {
             let at = |r: f64| [r * f64::cos(theta), r * f64::sin(theta)];
-            let (rr, _, rt) = l
-                .stress(at(2.45))
-                .expect("lining")
-                .polar(at(2.45), l.centre);
+            let (rr, _, rt) = l.stress(at(2.45)).expect("lining").polar(at(2.45), l.centre);
             assert_relative_eq!(rr, -1.0e6, epsilon = 1e-6);
             assert!(rt.abs() < 1e-6);
             let eps = 1e-9;
-            let inside = l
-                .stress(at(3.05 - eps))
-                .expect("lining")
-                .polar(at(3.05 - eps), l.centre);
-            let outside = l
-                .stress(at(3.05 + eps))
-                .expect("rock")
-                .polar(at(3.05 + eps), l.centre);
+            let inside = l.stress(at(3.05 - eps)).expect("lining").polar(at(3.05 - eps), l.centre);
+            let outside = l.stress(at(3.05 + eps)).expect("rock").polar(at(3.05 + eps), l.centre);
             assert_relative_eq!(inside.0, -q, epsilon = 1e-2);
             assert_relative_eq!(outside.0, -q, epsilon = 1e-2);
-            let (u_in, u_out) = (
-                l.displacement(at(3.05 - eps)).expect("lining"),
-                l.displacement(at(3.05 + eps)).expect("rock"),
-            );
-            assert!(
-                (u_in[0] - u_out[0]).abs() < 1e-12 && (u_in[1] - u_out[1]).abs() < 1e-12,
-                "{u_in:?} {u_out:?}"
-            );
+            let (u_in, u_out) =
+                (l.displacement(at(3.05 - eps)).expect("lining"), l.displacement(at(3.05 + eps)).expect("rock"));
+            assert!((u_in[0] - u_out[0]).abs() < 1e-12 && (u_in[1] - u_out[1]).abs() < 1e-12, "{u_in:?} {u_out:?}");
             let ratio = l.stress(at(6.1)).expect("rock").polar(at(6.1), l.centre).0 / outside.0;
             assert_relative_eq!(ratio, 0.25, max_relative = 1e-6);
             let (_, tt_rock, _) = l.stress(at(6.1)).expect("rock").polar(at(6.1), l.centre);
@@ -726,16 +581,8 @@ mod tests {
             assert!(l.stress(at(2.4)).is_none() && l.displacement(at(2.4)).is_none());
         }
         // With the rock as stiff as the lining material, the answer is an unlined hole in one elastic plane: q = p a²/b² (Lamé, infinite plane).
-        let uniform = LinedCircular {
-            rock_e: l.lining_e,
-            rock_nu: l.lining_nu,
-            ..l
-        };
-        assert_relative_eq!(
-            uniform.contact_pressure(),
-            1.0e6 * a2 / b2,
-            max_relative = 1e-12
-        );
+        let uniform = LinedCircular { rock_e: l.lining_e, rock_nu: l.lining_nu, ..l };
+        assert_relative_eq!(uniform.contact_pressure(), 1.0e6 * a2 / b2, max_relative = 1e-12);
     }
 
     #[test]
@@ -745,10 +592,7 @@ mod tests {
         for _ in 0..200 {
             let lining_point = rng.point_in_ring(l.centre, 2.46, 3.04);
             let rock_point = rng.point_in_ring(l.centre, 3.06, 20.0);
-            for (p, e, nu) in [
-                (lining_point, l.lining_e, l.lining_nu),
-                (rock_point, l.rock_e, l.rock_nu),
-            ] {
+            for (p, e, nu) in [(lining_point, l.lining_e, l.lining_nu), (rock_point, l.rock_e, l.rock_nu)] {
                 let res = equilibrium_residual(|q| l.stress(q).expect("material"), p, 1e-4);
                 assert!(res[0].abs() < 1.0 && res[1].abs() < 1.0, "{p:?}: {res:?}");
                 let fd = strain_of(|q| l.displacement(q).expect("material"), p, 1e-3);
@@ -766,14 +610,9 @@ mod tests {
             let x = a * (-1.0 + 2.0 * i as f64 / 20.0);
             for y in [1e-9 * a, 0.0, -1e-9 * a] {
                 let s = g.stress([g.centre[0] + x, g.centre[1] + y]);
-                assert!(
-                    (s.syy + g.pressure).abs() < 1e-3 * g.pressure,
-                    "x = {x}, y = {y}: {s:?}"
-                );
+                assert!((s.syy + g.pressure).abs() < 1e-3 * g.pressure, "x = {x}, y = {y}: {s:?}");
                 assert!(s.sxy.abs() < 1e-3 * g.pressure, "x = {x}, y = {y}: {s:?}");
-                assert!(
-                    (s.sxx - (-g.pressure + g.remote_sxx - g.remote_syy)).abs() < 1e-3 * g.pressure
-                );
+                assert!((s.sxx - (-g.pressure + g.remote_sxx - g.remote_syy)).abs() < 1e-3 * g.pressure);
             }
         }
     }
@@ -783,10 +622,7 @@ mod tests {
         let g = griffith();
         for theta in [0.1, 1.0, 2.0, 3.0, 4.5] {
             let r = 1.0e4 * g.half_length;
-            let s = g.stress([
-                g.centre[0] + r * f64::cos(theta),
-                g.centre[1] + r * f64::sin(theta),
-            ]);
+            let s = g.stress([g.centre[0] + r * f64::cos(theta), g.centre[1] + r * f64::sin(theta)]);
             assert!((s.sxx - g.remote_sxx).abs() < 1e-6 * 1.0e6);
             assert!((s.syy - g.remote_syy).abs() < 1e-6 * 1.0e6);
             assert!(s.sxy.abs() < 1e-6 * 1.0e6);
@@ -794,22 +630,12 @@ mod tests {
         let mut rng = Rng(4);
         for _ in 0..200 {
             let p = rng.point_in_ring([0.0, 0.0], 0.01, 0.5);
-            let at =
-                |sx: f64, sy: f64| g.stress([g.centre[0] + sx * p[0], g.centre[1] + sy * p[1]]);
+            let at = |sx: f64, sy: f64| g.stress([g.centre[0] + sx * p[0], g.centre[1] + sy * p[1]]);
             let s = at(1.0, 1.0);
-            for (mirror, shear_sign) in [
-                (at(-1.0, 1.0), -1.0),
-                (at(1.0, -1.0), -1.0),
-                (at(-1.0, -1.0), 1.0),
-            ] {
+            for (mirror, shear_sign) in [(at(-1.0, 1.0), -1.0), (at(1.0, -1.0), -1.0), (at(-1.0, -1.0), 1.0)] {
                 assert_relative_eq!(mirror.sxx, s.sxx, epsilon = 1e-6, max_relative = 1e-9);
                 assert_relative_eq!(mirror.syy, s.syy, epsilon = 1e-6, max_relative = 1e-9);
-                assert_relative_eq!(
-                    mirror.sxy,
-                    shear_sign * s.sxy,
-                    epsilon = 1e-6,
-                    max_relative = 1e-9
-                );
+                assert_relative_eq!(mirror.sxy, shear_sign * s.sxy, epsilon = 1e-6, max_relative = 1e-9);
             }
         }
     }
@@ -826,10 +652,7 @@ mod tests {
                 let r = (x - g.centre[0]).abs() - g.half_length;
                 let estimate = g.stress([x, g.centre[1]]).syy * (2.0 * PI * r).sqrt();
                 let error = (estimate / k_i - 1.0).abs();
-                assert!(
-                    error < 3.0 * r_over_a.sqrt(),
-                    "r/a = {r_over_a}: {estimate} vs {k_i}"
-                );
+                assert!(error < 3.0 * r_over_a.sqrt(), "r/a = {r_over_a}: {estimate} vs {k_i}");
                 if side > 0.0 {
                     assert!(error < previous);
                     previous = error;
@@ -848,9 +671,7 @@ mod tests {
         for _ in 0..400 {
             let p = rng.point_in_ring(g.centre, 0.02, 1.0);
             let local = [p[0] - g.centre[0], p[1] - g.centre[1]];
-            let tip_distance = (local[0] - 0.1)
-                .hypot(local[1])
-                .min((local[0] + 0.1).hypot(local[1]));
+            let tip_distance = (local[0] - 0.1).hypot(local[1]).min((local[0] + 0.1).hypot(local[1]));
             if tip_distance < 0.02 || local[1].abs() < 2e-3 {
                 continue;
             }
@@ -858,17 +679,9 @@ mod tests {
             let h = 1e-5;
             let res = equilibrium_residual(|q| g.stress(q), p, h);
             let scale = 1.0e6 / g.half_length;
-            assert!(
-                res[0].abs() < 1e-5 * scale && res[1].abs() < 1e-5 * scale,
-                "{p:?}: {res:?}"
-            );
+            assert!(res[0].abs() < 1e-5 * scale && res[1].abs() < 1e-5 * scale, "{p:?}: {res:?}");
             let fd = strain_of(|q| g.displacement(q, e, nu), p, h);
-            assert_strain_matches(
-                fd,
-                plane_strain_strain(&g.stress(p), e, nu),
-                10.0 * 1.0e6 / e,
-                "griffith",
-            );
+            assert_strain_matches(fd, plane_strain_strain(&g.stress(p), e, nu), 10.0 * 1.0e6 / e, "griffith");
         }
         assert!(checked > 200);
     }
@@ -878,19 +691,12 @@ mod tests {
         let g = griffith();
         let (e, nu) = (10.0e9, 0.25);
         let centre_opening = g.opening(0.0, e, nu);
-        assert_relative_eq!(
-            centre_opening,
-            4.0 * (1.0 - nu * nu) * 0.7e6 * 0.1 / e,
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(centre_opening, 4.0 * (1.0 - nu * nu) * 0.7e6 * 0.1 / e, max_relative = 1e-14);
         for i in 1..20 {
             let x = g.half_length * (-1.0 + 2.0 * i as f64 / 20.0);
             let above = g.displacement([g.centre[0] + x, g.centre[1] + 1e-12], e, nu);
             let below = g.displacement([g.centre[0] + x, g.centre[1] - 1e-12], e, nu);
-            assert!(
-                (above[1] - below[1] - g.opening(x, e, nu)).abs() < 1e-6 * centre_opening,
-                "x = {x}"
-            );
+            assert!((above[1] - below[1] - g.opening(x, e, nu)).abs() < 1e-6 * centre_opening, "x = {x}");
             assert!((above[0] - below[0]).abs() < 1e-6 * centre_opening);
         }
         assert_eq!(g.opening(0.2, e, nu), 0.0);
@@ -905,11 +711,7 @@ mod tests {
     fn complex_square_root_branches() {
         let s = Complex { re: -4.0, im: 0.0 }.sqrt();
         assert_eq!(s, Complex { re: 0.0, im: 2.0 });
-        let s = Complex {
-            re: -4.0,
-            im: -1e-300,
-        }
-        .sqrt();
+        let s = Complex { re: -4.0, im: -1e-300 }.sqrt();
         assert_relative_eq!(s.im, -2.0);
         let z = Complex { re: 3.0, im: -4.0 };
         let r = z.sqrt();
@@ -920,10 +722,7 @@ mod tests {
         let g = griffith();
         // √(z² − a²) ~ z at infinity in every direction.
         for theta in [0.0, 1.0, 2.0, PI, 4.0, 5.5] {
-            let z = Complex {
-                re: 1e6 * f64::cos(theta),
-                im: 1e6 * f64::sin(theta),
-            };
+            let z = Complex { re: 1e6 * f64::cos(theta), im: 1e6 * f64::sin(theta) };
             let w = g.root(z);
             assert_relative_eq!(w.re, z.re, epsilon = 1e-3);
             assert_relative_eq!(w.im, z.im, epsilon = 1e-3);
@@ -932,10 +731,7 @@ mod tests {
         for x in [-5.0, -0.2, 0.2, 5.0] {
             let up = g.root(Complex { re: x, im: 1e-12 });
             let down = g.root(Complex { re: x, im: -1e-12 });
-            assert!(
-                (up.re - down.re).abs() < 1e-9 && (up.im - down.im).abs() < 1e-9,
-                "{x}"
-            );
+            assert!((up.re - down.re).abs() < 1e-9 && (up.im - down.im).abs() < 1e-9, "{x}");
         }
     }
 }

@@ -169,8 +169,20 @@ pub fn build_ghosts(
 
 /// The x-edge and y-edge a cell lies beyond, if any.
 fn beyond(lattice: &Lattice, spec: &BoundarySpec, i: i64, j: i64) -> (Option<EdgeCondition>, Option<EdgeCondition>) {
-    let ex = if i < 0 { Some(spec.left) } else if i >= lattice.nx as i64 { Some(spec.right) } else { None };
-    let ey = if j < 0 { Some(spec.bottom) } else if j >= lattice.ny as i64 { Some(spec.top) } else { None };
+    let ex = if i < 0 {
+        Some(spec.left)
+    } else if i >= lattice.nx as i64 {
+        Some(spec.right)
+    } else {
+        None
+    };
+    let ey = if j < 0 {
+        Some(spec.bottom)
+    } else if j >= lattice.ny as i64 {
+        Some(spec.top)
+    } else {
+        None
+    };
     (ex, ey)
 }
 
@@ -193,7 +205,13 @@ fn traction_stress(t: [f64; 2], axis: usize, low: bool) -> Stress {
     }
 }
 
-fn resolve(lattice: &Lattice, spec: &BoundarySpec, i: i64, j: i64, exact: Option<&dyn Fn([f64; 2]) -> Stress>) -> Ghost {
+fn resolve(
+    lattice: &Lattice,
+    spec: &BoundarySpec,
+    i: i64,
+    j: i64,
+    exact: Option<&dyn Fn([f64; 2]) -> Stress>,
+) -> Ghost {
     let position = lattice.centre(i, j);
     let (ex, ey) = beyond(lattice, spec, i, j);
     let inside = ex.is_none() && ey.is_none();
@@ -214,11 +232,8 @@ fn resolve(lattice: &Lattice, spec: &BoundarySpec, i: i64, j: i64, exact: Option
         if !edge.is_mirror() {
             continue;
         }
-        let (mi, mj) = if axis == 0 {
-            (mirror_index(i, lattice.nx as i64), j)
-        } else {
-            (i, mirror_index(j, lattice.ny as i64))
-        };
+        let (mi, mj) =
+            if axis == 0 { (mirror_index(i, lattice.nx as i64), j) } else { (i, mirror_index(j, lattice.ny as i64)) };
         let low = if axis == 0 { i < 0 } else { j < 0 };
         let mut g = resolve(lattice, spec, mi, mj, exact);
         let line = edge_line(lattice, axis, low);
@@ -231,10 +246,9 @@ fn resolve(lattice: &Lattice, spec: &BoundarySpec, i: i64, j: i64, exact: Option
         }
         g.kind = match g.kind {
             GhostKind::Mirror => GhostKind::Mirror,
-            GhostKind::Traction { normal_x, prescribed } => GhostKind::Traction {
-                normal_x,
-                prescribed: if fixed { prescribed } else { prescribed.reflected() },
-            },
+            GhostKind::Traction { normal_x, prescribed } => {
+                GhostKind::Traction { normal_x, prescribed: if fixed { prescribed } else { prescribed.reflected() } }
+            }
             GhostKind::Carrier(s) => GhostKind::Carrier(if fixed { s } else { s.reflected() }),
         };
         g.mirrors = match g.mirrors {
@@ -355,7 +369,8 @@ mod tests {
         spec.left = EdgeCondition::Roller;
         let g = build_ghosts(&lat, &spec, 1, None).unwrap();
         // ghost left of cell (0, 1)
-        let ghost = g.iter().find(|g| (g.position[0] + 1.25).abs() < 1e-12 && (g.position[1] + 0.25).abs() < 1e-12).unwrap();
+        let ghost =
+            g.iter().find(|g| (g.position[0] + 1.25).abs() < 1e-12 && (g.position[1] + 0.25).abs() < 1e-12).unwrap();
         assert_eq!(ghost.source, Some(lat.index(0, 1)));
         assert_eq!(ghost.velocity_sign, [-1.0, 1.0]);
         assert_eq!(ghost.shear_sign, -1.0);

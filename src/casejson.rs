@@ -84,10 +84,9 @@ fn material_json(name: &str, m: &MaterialSpec) -> Result<Value, String> {
 /// The case JSON of a scene (an error when the scene has no `[case]`, lacks a
 /// material the case needs, or has a heterogeneous material).
 pub fn case_json(scene: &Scene, mesh: Option<MeshControls>) -> Result<Value, String> {
-    let case = scene
-        .case
-        .as_ref()
-        .ok_or_else(|| format!("scene \"{}\" has no [case] table: only the built-in cases have a FEM reference", scene.name))?;
+    let case = scene.case.as_ref().ok_or_else(|| {
+        format!("scene \"{}\" has no [case] table: only the built-in cases have a FEM reference", scene.name)
+    })?;
     let mut materials = Map::new();
     for &m in materials_of(case) {
         let spec = scene
@@ -185,7 +184,13 @@ mod tests {
     /// The table of docs/case-json.md.
     const TABLE: &[Row] = &[
         ("kirsch", &["rock"], &["radius"], &["far_field", "internal_pressure"], "exact-traction"),
-        ("lined-circular", &["rock", "lining"], &["excavation_radius", "lining_thickness"], &["internal_pressure"], "exact-traction"),
+        (
+            "lined-circular",
+            &["rock", "lining"],
+            &["excavation_radius", "lining_thickness"],
+            &["internal_pressure"],
+            "exact-traction",
+        ),
         ("crack-block", &["block"], &["crack_half_length"], &["crack_pressure", "confining_pressure"], "confining"),
         (
             "lined-tunnel",
@@ -201,7 +206,11 @@ mod tests {
         for &(name, mats, geo, loads, boundary) in TABLE {
             let s = scene(name);
             let v = case_json(&s, None).unwrap();
-            assert_eq!(keys(&v), sorted(&["schema", "case", "domain", "materials", "geometry", "loads", "boundary"]), "{name}");
+            assert_eq!(
+                keys(&v),
+                sorted(&["schema", "case", "domain", "materials", "geometry", "loads", "boundary"]),
+                "{name}"
+            );
             assert_eq!(v["schema"], SCHEMA);
             assert_eq!(v["case"], name);
             assert_eq!(v["boundary"], boundary, "{name}");
@@ -264,7 +273,8 @@ mod tests {
         let s = scene("kirsch");
         assert!(case_json(&s, None).unwrap().get("mesh").is_none());
         assert!(case_json(&s, Some(MeshControls::default())).unwrap().get("mesh").is_none());
-        let v = case_json(&s, Some(MeshControls { size_far: Some(1.0), size_near: None, geometry_order: Some(1) })).unwrap();
+        let v = case_json(&s, Some(MeshControls { size_far: Some(1.0), size_near: None, geometry_order: Some(1) }))
+            .unwrap();
         assert_eq!(v["mesh"], json!({"size_far": 1.0, "geometry_order": 1}));
     }
 
@@ -272,7 +282,11 @@ mod tests {
     fn errors_name_the_problem() {
         let plain = Scene::from_toml(builtin::scene_text("patch-test").unwrap(), &[]).unwrap();
         assert!(case_json(&plain, None).unwrap_err().contains("no [case]"));
-        let het = Scene::from_toml(builtin::scene_text("lined-tunnel").unwrap(), &["materials.lining.weibull_shape=5.0".into()]).unwrap();
+        let het = Scene::from_toml(
+            builtin::scene_text("lined-tunnel").unwrap(),
+            &["materials.lining.weibull_shape=5.0".into()],
+        )
+        .unwrap();
         let e = case_json(&het, None).unwrap_err();
         assert!(e.contains("materials.lining.weibull_shape"), "{e}");
     }

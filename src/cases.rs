@@ -123,7 +123,9 @@ impl CaseSpec {
                     ));
                 }
                 if excavation_radius >= half {
-                    return Err(format!("case.excavation_radius = {excavation_radius} does not fit in the domain (half-size {half})"));
+                    return Err(format!(
+                        "case.excavation_radius = {excavation_radius} does not fit in the domain (half-size {half})"
+                    ));
                 }
             }
             CaseSpec::Kirsch { radius, far_field, internal_pressure } => {
@@ -230,7 +232,11 @@ impl CaseSpec {
                         rock(
                             "lining",
                             "lining",
-                            Some(Shape::Annulus { centre: origin, inner_radius: inner, outer_radius: excavation_radius }),
+                            Some(Shape::Annulus {
+                                centre: origin,
+                                inner_radius: inner,
+                                outer_radius: excavation_radius,
+                            }),
                         ),
                         void("water", Shape::Circle { centre: origin, radius: inner }, internal_pressure),
                     ],
@@ -267,12 +273,7 @@ impl CaseSpec {
                 stages: single("pressurized"),
             },
             CaseSpec::LinedTunnel {
-                span,
-                height,
-                lining_thickness,
-                stress_release_ratio,
-                internal_pressure,
-                ..
+                span, height, lining_thickness, stress_release_ratio, internal_pressure, ..
             } => {
                 let s0 = self.in_situ_stress(scene).expect("lined tunnel has an in-situ stress");
                 let support = [
@@ -288,7 +289,11 @@ impl CaseSpec {
                             "rock",
                             Some(Shape::HorseshoeLining { centre: origin, span, height, thickness: lining_thickness }),
                         ),
-                        rock("core", "rock", Some(Shape::Horseshoe { centre: origin, span, height, inset: lining_thickness })),
+                        rock(
+                            "core",
+                            "rock",
+                            Some(Shape::Horseshoe { centre: origin, span, height, inset: lining_thickness }),
+                        ),
                     ],
                     boundary: BoundarySpec {
                         left: EdgeCondition::Roller,
@@ -316,7 +321,10 @@ impl CaseSpec {
                         },
                         StageSpec {
                             name: "operation".into(),
-                            actions: vec![StageAction::Pressurize { region: "core".into(), pressure: internal_pressure }],
+                            actions: vec![StageAction::Pressurize {
+                                region: "core".into(),
+                                pressure: internal_pressure,
+                            }],
                         },
                     ],
                 }

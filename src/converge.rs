@@ -89,7 +89,14 @@ impl Setting {
 pub fn sweep_settings(levels: &[f64], base: &Setting) -> Vec<Setting> {
     let mut out = Vec::new();
     let mut push = |s: Setting| {
-        if !out.iter().any(|o: &Setting| o.dx == s.dx && o.kernel == s.kernel && o.correction == s.correction && o.kappa == s.kappa && o.cfl == s.cfl && o.tolerance == s.tolerance) {
+        if !out.iter().any(|o: &Setting| {
+            o.dx == s.dx
+                && o.kernel == s.kernel
+                && o.correction == s.correction
+                && o.kappa == s.kappa
+                && o.cfl == s.cfl
+                && o.tolerance == s.tolerance
+        }) {
             out.push(s);
         }
     };
@@ -162,7 +169,8 @@ pub fn fastest_reaching(rows: &[SweepRow], target: f64) -> Option<&SweepRow> {
 
 /// Rows on the Pareto front of (wall time, error): no other row is both faster and more accurate.
 pub fn pareto_front(rows: &[SweepRow]) -> Vec<usize> {
-    let ok: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].failure.is_none() && rows[i].tensor_rel_l2.is_finite()).collect();
+    let ok: Vec<usize> =
+        (0..rows.len()).filter(|&i| rows[i].failure.is_none() && rows[i].tensor_rel_l2.is_finite()).collect();
     ok.iter()
         .copied()
         .filter(|&i| {
@@ -211,7 +219,13 @@ fn pct(v: f64) -> String {
 }
 
 /// Runs the sweep and writes the table, plots and report; returns the rows.
-pub fn run_sweep(case: &str, levels: &[f64], overrides: &[String], out: &Path, quiet: bool) -> Result<Vec<SweepRow>, verify::VerifyError> {
+pub fn run_sweep(
+    case: &str,
+    levels: &[f64],
+    overrides: &[String],
+    out: &Path,
+    quiet: bool,
+) -> Result<Vec<SweepRow>, verify::VerifyError> {
     if levels.len() < 4 {
         return Err(verify::VerifyError::Input(format!("converge needs at least 4 dx levels, got {}", levels.len())));
     }
@@ -343,14 +357,24 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
     let mut fr: Vec<(f64, f64)> = fx.iter().copied().zip(fy.iter().copied()).collect();
     fr.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (fx, fy): (Vec<f64>, Vec<f64>) = fr.into_iter().unzip();
-    let mut series: Vec<Series> = data.iter().filter(|d| !d.1.is_empty()).map(|d| Series::points(&d.0, &d.1, &d.2)).collect();
+    let mut series: Vec<Series> =
+        data.iter().filter(|d| !d.1.is_empty()).map(|d| Series::points(&d.0, &d.1, &d.2)).collect();
     series.push(Series::line("Pareto front", &fx, &fy));
     if rows.iter().any(|r| r.failure.is_none()) {
-        plot::loglog(&out.join("pareto.png"), &format!("{case}: error vs SPH wall time, every run"), "SPH wall time (s)", "tensor relative L2 error", &series, false)
-            .map_err(perr)?;
+        plot::loglog(
+            &out.join("pareto.png"),
+            &format!("{case}: error vs SPH wall time, every run"),
+            "SPH wall time (s)",
+            "tensor relative L2 error",
+            &series,
+            false,
+        )
+        .map_err(perr)?;
         figs.push("pareto.png");
     }
-    let mut md = format!("# iksph converge {case}\n\nFEM reference solved once ({fem_wall_s:.1} s). Error: tensor relative L2 of SPH against FEM over the regular probes of reference/probes/{case}.csv.\n\n");
+    let mut md = format!(
+        "# iksph converge {case}\n\nFEM reference solved once ({fem_wall_s:.1} s). Error: tensor relative L2 of SPH against FEM over the regular probes of reference/probes/{case}.csv.\n\n"
+    );
     if let Some(o) = order {
         let _ = writeln!(md, "Fitted order of the resolution series (tensor error against dx): {o:.2}\n");
     }
@@ -358,14 +382,24 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
     for &tgt in TARGETS {
         match fastest_reaching(rows, tgt) {
             Some(r) => {
-                let _ = writeln!(md, "| {} | {} | {} | {:.1} s |", pct(tgt), r.setting.label(), pct(r.tensor_rel_l2), r.wall_s);
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {:.1} s |",
+                    pct(tgt),
+                    r.setting.label(),
+                    pct(r.tensor_rel_l2),
+                    r.wall_s
+                );
             }
             None => {
                 let _ = writeln!(md, "| {} | none of the runs | – | – |", pct(tgt));
             }
         }
     }
-    let _ = writeln!(md, "\n| sweep | dx | particles | kernel | correction | κ | CFL | tolerance | steps | wall (s) | peak (MiB) | tensor | σ1 | σ3 | opening | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\n| sweep | dx | particles | kernel | correction | κ | CFL | tolerance | steps | wall (s) | peak (MiB) | tensor | σ1 | σ3 | opening | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in rows {
         let s = &r.setting;
         let _ = writeln!(
@@ -395,7 +429,9 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
     }
     let p = out.join("converge.md");
     std::fs::write(&p, &md).map_err(io(&p))?;
-    let mut html = String::from("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>iksph converge</title></head><body><pre>\n");
+    let mut html = String::from(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>iksph converge</title></head><body><pre>\n",
+    );
     html.push_str(&md.replace('&', "&amp;").replace('<', "&lt;"));
     html.push_str("</pre>\n");
     for f in &figs {
@@ -404,10 +440,8 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
     html.push_str("</body></html>\n");
     let p = out.join("index.html");
     std::fs::write(&p, html).map_err(io(&p))?;
-    let fastest: Vec<serde_json::Value> = TARGETS
-        .iter()
-        .map(|&t| serde_json::json!({"target": t, "fastest": fastest_reaching(rows, t)}))
-        .collect();
+    let fastest: Vec<serde_json::Value> =
+        TARGETS.iter().map(|&t| serde_json::json!({"target": t, "fastest": fastest_reaching(rows, t)})).collect();
     let v = serde_json::json!({"case": case, "fem_wall_s": fem_wall_s, "fitted_order": order, "runs": rows, "fastest": fastest, "pareto_front": front});
     let p = out.join("converge.json");
     std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json") + "\n").map_err(io(&p))?;
@@ -424,7 +458,13 @@ pub fn converge_command(case: &str, dxs: &[f64], overrides: &[String], out: &Pat
             if !quiet {
                 for &t in TARGETS {
                     match fastest_reaching(&rows, t) {
-                        Some(r) => eprintln!("fastest to {}: {} ({} in {:.1} s)", pct(t), r.setting.label(), pct(r.tensor_rel_l2), r.wall_s),
+                        Some(r) => eprintln!(
+                            "fastest to {}: {} ({} in {:.1} s)",
+                            pct(t),
+                            r.setting.label(),
+                            pct(r.tensor_rel_l2),
+                            r.wall_s
+                        ),
                         None => eprintln!("fastest to {}: none of the runs", pct(t)),
                     }
                 }
@@ -447,7 +487,15 @@ mod tests {
     use super::*;
 
     fn base() -> Setting {
-        Setting { sweep: "base".into(), dx: 0.02, kernel: "cubic-spline".into(), correction: true, kappa: 1.3, cfl: 0.3, tolerance: 1e-3 }
+        Setting {
+            sweep: "base".into(),
+            dx: 0.02,
+            kernel: "cubic-spline".into(),
+            correction: true,
+            kappa: 1.3,
+            cfl: 0.3,
+            tolerance: 1e-3,
+        }
     }
 
     #[test]

@@ -53,7 +53,11 @@ pub fn failure_index(stress: &Stress, strength: &Strength) -> f64 {
     let phi = strength.friction_angle_deg.to_radians();
     let n_phi = (1.0 + phi.sin()) / (1.0 - phi.sin());
     let tensile = if strength.tensile > 0.0 { s1 / strength.tensile } else { f64::INFINITY };
-    let shear = if strength.cohesion > 0.0 { (-s3 + s1 * n_phi) / (2.0 * strength.cohesion * n_phi.sqrt()) } else { f64::INFINITY };
+    let shear = if strength.cohesion > 0.0 {
+        (-s3 + s1 * n_phi) / (2.0 * strength.cohesion * n_phi.sqrt())
+    } else {
+        f64::INFINITY
+    };
     tensile.max(shear)
 }
 
@@ -97,15 +101,22 @@ impl Group {
 /// within `search_radius` (d_t) of a water particle, or of a pressurised crack segment,
 /// joins the water group. Returns the particles that became wet (ascending), so that
 /// water moves one d_t per call and follows connected cracks only.
-pub fn wet_fissures(positions: &[[f64; 2]], groups: &[Group], cracks: &[([f64; 2], [f64; 2])], search_radius: f64) -> Vec<usize> {
-    let water: Vec<[f64; 2]> = positions.iter().zip(groups).filter(|(_, g)| **g == Group::Water).map(|(x, _)| *x).collect();
+pub fn wet_fissures(
+    positions: &[[f64; 2]],
+    groups: &[Group],
+    cracks: &[([f64; 2], [f64; 2])],
+    search_radius: f64,
+) -> Vec<usize> {
+    let water: Vec<[f64; 2]> =
+        positions.iter().zip(groups).filter(|(_, g)| **g == Group::Water).map(|(x, _)| *x).collect();
     let radius = search_radius * (1.0 + 1e-9);
     let grid = crate::neighbours::ProbeGrid::new(&water, radius);
     (0..positions.len())
         .filter(|&i| groups[i] == Group::Fissure)
         .filter(|&i| {
             let x = positions[i];
-            !grid.near(x).is_empty() || cracks.iter().any(|(a, b)| crate::model::distance_to_segment(x, *a, *b) <= radius)
+            !grid.near(x).is_empty()
+                || cracks.iter().any(|(a, b)| crate::model::distance_to_segment(x, *a, *b) <= radius)
         })
         .collect()
 }

@@ -13,19 +13,11 @@ use std::f64::consts::PI;
 #[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Shape {
     /// Axis-aligned rectangle of `width` × `height` centred at `centre`.
-    Rectangle {
-        centre: [f64; 2],
-        width: f64,
-        height: f64,
-    },
+    Rectangle { centre: [f64; 2], width: f64, height: f64 },
     /// Disc of `radius` centred at `centre`.
     Circle { centre: [f64; 2], radius: f64 },
     /// Ring `inner_radius < |p − centre| < outer_radius`.
-    Annulus {
-        centre: [f64; 2],
-        inner_radius: f64,
-        outer_radius: f64,
-    },
+    Annulus { centre: [f64; 2], inner_radius: f64, outer_radius: f64 },
     /// The three-centred horseshoe excavation outline of cases.md (span B, height H), section centred at `centre` (crown top at centre.y + H/2), optionally inset by `inset` (every radius reduced by inset: the lining's inner outline).
     Horseshoe {
         centre: [f64; 2],
@@ -35,12 +27,7 @@ pub enum Shape {
         inset: f64,
     },
     /// Band between the horseshoe outline and its inset by `thickness` (the lining).
-    HorseshoeLining {
-        centre: [f64; 2],
-        span: f64,
-        height: f64,
-        thickness: f64,
-    },
+    HorseshoeLining { centre: [f64; 2], span: f64, height: f64, thickness: f64 },
     /// Line segment (a crack): contains no area; used for visibility.
     Segment { a: [f64; 2], b: [f64; 2] },
 }
@@ -49,36 +36,20 @@ impl Shape {
     /// Signed distance to the boundary, negative inside; exact for every variant (a `Segment` gives its unsigned distance, never negative).
     pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
         match *self {
-            Shape::Rectangle {
-                centre,
-                width,
-                height,
-            } => {
+            Shape::Rectangle { centre, width, height } => {
                 let qx = (p[0] - centre[0]).abs() - 0.5 * width;
                 let qy = (p[1] - centre[1]).abs() - 0.5 * height;
                 qx.max(0.0).hypot(qy.max(0.0)) + qx.max(qy).min(0.0)
             }
             Shape::Circle { centre, radius } => distance(p, centre) - radius,
-            Shape::Annulus {
-                centre,
-                inner_radius,
-                outer_radius,
-            } => {
+            Shape::Annulus { centre, inner_radius, outer_radius } => {
                 let rho = distance(p, centre);
                 (rho - outer_radius).max(inner_radius - rho)
             }
-            Shape::Horseshoe {
-                centre,
-                span,
-                height,
-                inset,
-            } => HorseshoeGeometry::new(centre, span, height, inset).signed_distance(p),
-            Shape::HorseshoeLining {
-                centre,
-                span,
-                height,
-                thickness,
-            } => {
+            Shape::Horseshoe { centre, span, height, inset } => {
+                HorseshoeGeometry::new(centre, span, height, inset).signed_distance(p)
+            }
+            Shape::HorseshoeLining { centre, span, height, thickness } => {
                 let outer = HorseshoeGeometry::new(centre, span, height, 0.0);
                 let inner = HorseshoeGeometry::new(centre, span, height, thickness);
                 outer.signed_distance(p).max(-inner.signed_distance(p))
@@ -98,11 +69,7 @@ impl Shape {
     /// Unit gradient of the signed distance (analytic): the outward normal on the boundary. Where the gradient is undefined (a disc's centre, a point on a segment, the medial axis) one of the one-sided gradients is returned: `[1, 0]` at a disc's or ring's centre, the left normal of a→b on a segment.
     pub fn outward_normal(&self, p: [f64; 2]) -> [f64; 2] {
         match *self {
-            Shape::Rectangle {
-                centre,
-                width,
-                height,
-            } => {
+            Shape::Rectangle { centre, width, height } => {
                 let dx = p[0] - centre[0];
                 let dy = p[1] - centre[1];
                 let qx = dx.abs() - 0.5 * width;
@@ -118,30 +85,14 @@ impl Shape {
                 }
             }
             Shape::Circle { centre, .. } => radial_direction(p, centre),
-            Shape::Annulus {
-                centre,
-                inner_radius,
-                outer_radius,
-            } => {
+            Shape::Annulus { centre, inner_radius, outer_radius } => {
                 let e_r = radial_direction(p, centre);
-                if distance(p, centre) >= 0.5 * (inner_radius + outer_radius) {
-                    e_r
-                } else {
-                    [-e_r[0], -e_r[1]]
-                }
+                if distance(p, centre) >= 0.5 * (inner_radius + outer_radius) { e_r } else { [-e_r[0], -e_r[1]] }
             }
-            Shape::Horseshoe {
-                centre,
-                span,
-                height,
-                inset,
-            } => HorseshoeGeometry::new(centre, span, height, inset).outward_normal(p),
-            Shape::HorseshoeLining {
-                centre,
-                span,
-                height,
-                thickness,
-            } => {
+            Shape::Horseshoe { centre, span, height, inset } => {
+                HorseshoeGeometry::new(centre, span, height, inset).outward_normal(p)
+            }
+            Shape::HorseshoeLining { centre, span, height, thickness } => {
                 let outer = HorseshoeGeometry::new(centre, span, height, 0.0);
                 let inner = HorseshoeGeometry::new(centre, span, height, thickness);
                 if outer.signed_distance(p) >= -inner.signed_distance(p) {
@@ -158,50 +109,27 @@ impl Shape {
     /// Tight axis-aligned bounding box `(min, max)` of the shape.
     pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         match *self {
-            Shape::Rectangle {
-                centre,
-                width,
-                height,
-            } => (
+            Shape::Rectangle { centre, width, height } => (
                 [centre[0] - 0.5 * width, centre[1] - 0.5 * height],
                 [centre[0] + 0.5 * width, centre[1] + 0.5 * height],
             ),
-            Shape::Circle { centre, radius: r }
-            | Shape::Annulus {
-                centre,
-                outer_radius: r,
-                ..
-            } => (
-                [centre[0] - r, centre[1] - r],
-                [centre[0] + r, centre[1] + r],
-            ),
-            Shape::Horseshoe {
-                centre,
-                span,
-                height,
-                inset,
-            } => HorseshoeGeometry::new(centre, span, height, inset).bounding_box(),
-            Shape::HorseshoeLining {
-                centre,
-                span,
-                height,
-                ..
-            } => HorseshoeGeometry::new(centre, span, height, 0.0).bounding_box(),
-            Shape::Segment { a, b } => (
-                [a[0].min(b[0]), a[1].min(b[1])],
-                [a[0].max(b[0]), a[1].max(b[1])],
-            ),
+            Shape::Circle { centre, radius: r } | Shape::Annulus { centre, outer_radius: r, .. } => {
+                ([centre[0] - r, centre[1] - r], [centre[0] + r, centre[1] + r])
+            }
+            Shape::Horseshoe { centre, span, height, inset } => {
+                HorseshoeGeometry::new(centre, span, height, inset).bounding_box()
+            }
+            Shape::HorseshoeLining { centre, span, height, .. } => {
+                HorseshoeGeometry::new(centre, span, height, 0.0).bounding_box()
+            }
+            Shape::Segment { a, b } => ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]),
         }
     }
 
     /// Checks the parameters; the error message names the offending field and its value.
     pub fn validate(&self) -> Result<(), String> {
         match *self {
-            Shape::Rectangle {
-                centre,
-                width,
-                height,
-            } => {
+            Shape::Rectangle { centre, width, height } => {
                 check_point("centre", centre)?;
                 check_positive("width", width)?;
                 check_positive("height", height)
@@ -210,11 +138,7 @@ impl Shape {
                 check_point("centre", centre)?;
                 check_positive("radius", radius)
             }
-            Shape::Annulus {
-                centre,
-                inner_radius,
-                outer_radius,
-            } => {
+            Shape::Annulus { centre, inner_radius, outer_radius } => {
                 check_point("centre", centre)?;
                 check_positive("inner_radius", inner_radius)?;
                 check_positive("outer_radius", outer_radius)?;
@@ -225,12 +149,7 @@ impl Shape {
                 }
                 Ok(())
             }
-            Shape::Horseshoe {
-                centre,
-                span,
-                height,
-                inset,
-            } => {
+            Shape::Horseshoe { centre, span, height, inset } => {
                 check_point("centre", centre)?;
                 check_horseshoe_section(span, height)?;
                 if inset.is_nan() || inset < 0.0 {
@@ -238,12 +157,7 @@ impl Shape {
                 }
                 check_below_invert_radius("inset", inset, span, height)
             }
-            Shape::HorseshoeLining {
-                centre,
-                span,
-                height,
-                thickness,
-            } => {
+            Shape::HorseshoeLining { centre, span, height, thickness } => {
                 check_point("centre", centre)?;
                 check_horseshoe_section(span, height)?;
                 check_positive("thickness", thickness)?;
@@ -253,10 +167,7 @@ impl Shape {
                 check_point("a", a)?;
                 check_point("b", b)?;
                 if a == b {
-                    return Err(format!(
-                        "b = [{}, {}] must differ from a (a zero-length segment)",
-                        b[0], b[1]
-                    ));
+                    return Err(format!("b = [{}, {}] must differ from a (a zero-length segment)", b[0], b[1]));
                 }
                 Ok(())
             }
@@ -270,9 +181,7 @@ pub fn segments_cross(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> boo
     let d2 = orientation(a, b, q);
     let d3 = orientation(p, q, a);
     let d4 = orientation(p, q, b);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
     (d1 == 0.0 && within_box(p, a, b))
@@ -299,13 +208,8 @@ pub enum LiningZone {
 
 impl LiningZone {
     /// All zones from crown to invert; cases.md 'Case `lined-tunnel`'.
-    pub const ALL: [LiningZone; 5] = [
-        LiningZone::Vault,
-        LiningZone::Haunch,
-        LiningZone::ArchFoot,
-        LiningZone::Wall,
-        LiningZone::Invert,
-    ];
+    pub const ALL: [LiningZone; 5] =
+        [LiningZone::Vault, LiningZone::Haunch, LiningZone::ArchFoot, LiningZone::Wall, LiningZone::Invert];
 
     /// Kebab-case name, the same as the serialised form: "vault", "haunch", "arch-foot", "wall", "invert".
     pub fn name(self) -> &'static str {
@@ -320,10 +224,7 @@ impl LiningZone {
 
     /// Zone of point `p` by |ψ| = angle of p − springline from straight up (intervals closed below, open above; `p` = springline gives `Vault`); cases.md.
     pub fn of_point(p: [f64; 2], springline: [f64; 2]) -> Self {
-        let psi = (p[0] - springline[0])
-            .atan2(p[1] - springline[1])
-            .abs()
-            .to_degrees();
+        let psi = (p[0] - springline[0]).atan2(p[1] - springline[1]).abs().to_degrees();
         if psi < 30.0 {
             LiningZone::Vault
         } else if psi < 70.0 {
@@ -386,14 +287,8 @@ impl HorseshoeGeometry {
         let ux = (side - r) / (side - invert);
         let uy = (invert - d) / (side - invert);
         let side_radius = side - inset;
-        let right_junction = [
-            right_side_centre[0] + side_radius * ux,
-            right_side_centre[1] + side_radius * uy,
-        ];
-        let left_junction = [
-            left_side_centre[0] - side_radius * ux,
-            left_side_centre[1] + side_radius * uy,
-        ];
+        let right_junction = [right_side_centre[0] + side_radius * ux, right_side_centre[1] + side_radius * uy];
+        let left_junction = [left_side_centre[0] - side_radius * ux, left_side_centre[1] + side_radius * uy];
         HorseshoeGeometry {
             centre,
             span,
@@ -419,11 +314,7 @@ impl HorseshoeGeometry {
 
     /// Exact signed distance to this outline (negative inside): distance to the nearest of the four arcs, sign from an exact inside test.
     pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
-        let d = self
-            .arcs()
-            .iter()
-            .map(|arc| arc.distance(p))
-            .fold(f64::INFINITY, f64::min);
+        let d = self.arcs().iter().map(|arc| arc.distance(p)).fold(f64::INFINITY, f64::min);
         if self.contains(p) { -d } else { d }
     }
 
@@ -442,18 +333,12 @@ impl HorseshoeGeometry {
     /// Unit gradient of `signed_distance` (analytic; the outward normal of the nearest arc at its nearest point).
     pub fn outward_normal(&self, p: [f64; 2]) -> [f64; 2] {
         let arcs = self.arcs();
-        let nearest = arcs
-            .iter()
-            .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
-            .expect("four arcs");
+        let nearest = arcs.iter().min_by(|a, b| a.distance(p).total_cmp(&b.distance(p))).expect("four arcs");
         match nearest.nearest_endpoint(p) {
             None => {
                 let rho = distance(p, nearest.centre);
                 if rho > 0.0 {
-                    [
-                        (p[0] - nearest.centre[0]) / rho,
-                        (p[1] - nearest.centre[1]) / rho,
-                    ]
+                    [(p[0] - nearest.centre[0]) / rho, (p[1] - nearest.centre[1]) / rho]
                 } else {
                     nearest.normal_at(nearest.start)
                 }
@@ -474,14 +359,8 @@ impl HorseshoeGeometry {
     /// Tight bounding box: half-width = crown radius (widest at the springline), from the invert bottom to the crown top.
     pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         (
-            [
-                self.centre[0] - self.crown_radius,
-                self.invert_centre[1] - self.invert_radius,
-            ],
-            [
-                self.centre[0] + self.crown_radius,
-                self.springline_y + self.crown_radius,
-            ],
+            [self.centre[0] - self.crown_radius, self.invert_centre[1] - self.invert_radius],
+            [self.centre[0] + self.crown_radius, self.springline_y + self.crown_radius],
         )
     }
 
@@ -497,24 +376,12 @@ impl HorseshoeGeometry {
 
     /// The four arcs, each counter-clockwise, in counter-clockwise order: crown, left wall, invert, right wall.
     fn arcs(&self) -> [Arc; 4] {
-        let u = [
-            self.right_junction[0] - self.right_side_centre[0],
-            self.right_junction[1] - self.right_side_centre[1],
-        ];
+        let u =
+            [self.right_junction[0] - self.right_side_centre[0], self.right_junction[1] - self.right_side_centre[1]];
         let junction_angle = u[1].atan2(u[0]);
         [
-            Arc {
-                centre: self.crown_centre,
-                radius: self.crown_radius,
-                start: 0.0,
-                sweep: PI,
-            },
-            Arc {
-                centre: self.left_side_centre,
-                radius: self.side_radius,
-                start: PI,
-                sweep: -junction_angle,
-            },
+            Arc { centre: self.crown_centre, radius: self.crown_radius, start: 0.0, sweep: PI },
+            Arc { centre: self.left_side_centre, radius: self.side_radius, start: PI, sweep: -junction_angle },
             Arc {
                 centre: self.invert_centre,
                 radius: self.invert_radius,
@@ -542,10 +409,7 @@ struct Arc {
 
 impl Arc {
     fn point_at(&self, angle: f64) -> [f64; 2] {
-        [
-            self.centre[0] + self.radius * angle.cos(),
-            self.centre[1] + self.radius * angle.sin(),
-        ]
+        [self.centre[0] + self.radius * angle.cos(), self.centre[1] + self.radius * angle.sin()]
     }
 
     fn normal_at(&self, angle: f64) -> [f64; 2] {
@@ -576,8 +440,7 @@ impl Arc {
     /// ½∮(x dy − y dx) along the arc.
     fn green_area(&self) -> f64 {
         let (a0, a1) = (self.start, self.start + self.sweep);
-        0.5 * (self.radius * self.radius * self.sweep
-            + self.radius * self.centre[0] * (a1.sin() - a0.sin())
+        0.5 * (self.radius * self.radius * self.sweep + self.radius * self.centre[0] * (a1.sin() - a0.sin())
             - self.radius * self.centre[1] * (a1.cos() - a0.cos()))
     }
 }
@@ -607,12 +470,7 @@ fn check_horseshoe_section(span: f64, height: f64) -> Result<(), String> {
     Ok(())
 }
 
-fn check_below_invert_radius(
-    field: &str,
-    value: f64,
-    span: f64,
-    height: f64,
-) -> Result<(), String> {
+fn check_below_invert_radius(field: &str, value: f64, span: f64, height: f64) -> Result<(), String> {
     let invert = nominal_invert_radius(span, height);
     if value >= invert {
         return Err(format!(
@@ -649,11 +507,7 @@ fn normalised(v: [f64; 2]) -> [f64; 2] {
 
 fn radial_direction(p: [f64; 2], centre: [f64; 2]) -> [f64; 2] {
     let rho = distance(p, centre);
-    if rho > 0.0 {
-        [(p[0] - centre[0]) / rho, (p[1] - centre[1]) / rho]
-    } else {
-        [1.0, 0.0]
-    }
+    if rho > 0.0 { [(p[0] - centre[0]) / rho, (p[1] - centre[1]) / rho] } else { [1.0, 0.0] }
 }
 
 /// Distance from p to segment a→b and the unit gradient of that distance (the left normal of a→b for a point on the segment).
@@ -671,11 +525,7 @@ fn segment_distance_and_normal(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [
     }
     let end = if len2 > 0.0 && along > len2 { b } else { a };
     let d = distance(p, end);
-    if d > 0.0 {
-        (d, [(p[0] - end[0]) / d, (p[1] - end[1]) / d])
-    } else {
-        (0.0, [1.0, 0.0])
-    }
+    if d > 0.0 { (d, [(p[0] - end[0]) / d, (p[1] - end[1]) / d]) } else { (0.0, [1.0, 0.0]) }
 }
 
 /// Twice the signed area of triangle (a, b, c): positive when c is left of a→b.
@@ -685,10 +535,7 @@ fn orientation(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 
 /// For c collinear with a→b: whether c lies on the closed segment.
 fn within_box(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
-    c[0] >= a[0].min(b[0])
-        && c[0] <= a[0].max(b[0])
-        && c[1] >= a[1].min(b[1])
-        && c[1] <= a[1].max(b[1])
+    c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
 }
 
 #[cfg(test)]
@@ -711,56 +558,24 @@ mod tests {
             (z >> 11) as f64 / (1u64 << 53) as f64
         }
         fn point_in(&mut self, lo: [f64; 2], hi: [f64; 2]) -> [f64; 2] {
-            [
-                lo[0] + (hi[0] - lo[0]) * self.uniform(),
-                lo[1] + (hi[1] - lo[1]) * self.uniform(),
-            ]
+            [lo[0] + (hi[0] - lo[0]) * self.uniform(), lo[1] + (hi[1] - lo[1]) * self.uniform()]
         }
     }
 
     fn horseshoe(inset: f64) -> Shape {
-        Shape::Horseshoe {
-            centre: [0.0, 0.0],
-            span: B,
-            height: H,
-            inset,
-        }
+        Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: H, inset }
     }
 
     fn all_shapes() -> Vec<Shape> {
         vec![
-            Shape::Rectangle {
-                centre: [0.5, -0.25],
-                width: 2.0,
-                height: 1.0,
-            },
-            Shape::Circle {
-                centre: [1.0, 2.0],
-                radius: 3.05,
-            },
-            Shape::Annulus {
-                centre: [0.0, 0.0],
-                inner_radius: 2.45,
-                outer_radius: 3.05,
-            },
+            Shape::Rectangle { centre: [0.5, -0.25], width: 2.0, height: 1.0 },
+            Shape::Circle { centre: [1.0, 2.0], radius: 3.05 },
+            Shape::Annulus { centre: [0.0, 0.0], inner_radius: 2.45, outer_radius: 3.05 },
             horseshoe(0.0),
             horseshoe(0.6),
-            Shape::Horseshoe {
-                centre: [1.5, -2.0],
-                span: 5.0,
-                height: 7.0,
-                inset: 0.3,
-            },
-            Shape::HorseshoeLining {
-                centre: [0.0, 0.0],
-                span: B,
-                height: H,
-                thickness: 0.6,
-            },
-            Shape::Segment {
-                a: [-0.1, 0.0],
-                b: [0.1, 0.0],
-            },
+            Shape::Horseshoe { centre: [1.5, -2.0], span: 5.0, height: 7.0, inset: 0.3 },
+            Shape::HorseshoeLining { centre: [0.0, 0.0], span: B, height: H, thickness: 0.6 },
+            Shape::Segment { a: [-0.1, 0.0], b: [0.1, 0.0] },
         ]
     }
 
@@ -806,16 +621,9 @@ mod tests {
     fn junctions_lie_on_both_arcs_and_are_tangent() {
         for inset in [0.0, 0.6, 1.0] {
             let g = HorseshoeGeometry::new([0.3, -0.7], B, H, inset);
-            for (j, c) in [
-                (g.right_junction, g.right_side_centre),
-                (g.left_junction, g.left_side_centre),
-            ] {
+            for (j, c) in [(g.right_junction, g.right_side_centre), (g.left_junction, g.left_side_centre)] {
                 assert_relative_eq!(distance(j, c), g.side_radius, epsilon = 1e-12);
-                assert_relative_eq!(
-                    distance(j, g.invert_centre),
-                    g.invert_radius,
-                    epsilon = 1e-12
-                );
+                assert_relative_eq!(distance(j, g.invert_centre), g.invert_radius, epsilon = 1e-12);
                 let n_side = normalised([j[0] - c[0], j[1] - c[1]]);
                 let n_inv = normalised([j[0] - g.invert_centre[0], j[1] - g.invert_centre[1]]);
                 assert_relative_eq!(n_side[0], n_inv[0], epsilon = 1e-12);
@@ -823,11 +631,7 @@ mod tests {
                 assert!(j[1] < g.springline_y);
             }
             assert_relative_eq!(g.right_junction[1], g.left_junction[1], epsilon = 1e-12);
-            assert_relative_eq!(
-                g.right_junction[0] - g.centre[0],
-                g.centre[0] - g.left_junction[0],
-                epsilon = 1e-12
-            );
+            assert_relative_eq!(g.right_junction[0] - g.centre[0], g.centre[0] - g.left_junction[0], epsilon = 1e-12);
         }
     }
 
@@ -835,19 +639,8 @@ mod tests {
     fn known_boundary_points_have_zero_distance() {
         let s = horseshoe(0.0);
         let g = HorseshoeGeometry::new([0.0, 0.0], B, H, 0.0);
-        for p in [
-            [0.0, 3.9],
-            [0.0, -3.9],
-            [3.05, 0.85],
-            [-3.05, 0.85],
-            g.right_junction,
-            g.left_junction,
-        ] {
-            assert!(
-                s.signed_distance(p).abs() < 1e-12,
-                "{p:?}: {}",
-                s.signed_distance(p)
-            );
+        for p in [[0.0, 3.9], [0.0, -3.9], [3.05, 0.85], [-3.05, 0.85], g.right_junction, g.left_junction] {
+            assert!(s.signed_distance(p).abs() < 1e-12, "{p:?}: {}", s.signed_distance(p));
         }
         assert_relative_eq!(s.signed_distance([0.0, 0.85]), -3.05, epsilon = 1e-12);
         assert_relative_eq!(s.signed_distance([0.0, 5.0]), 1.1, epsilon = 1e-12);
@@ -874,10 +667,7 @@ mod tests {
                 let exact = g.signed_distance(p).abs();
                 let sampled = sampled_distance(&g, p);
                 assert!(exact <= sampled + 1e-12, "{p:?}: {exact} > {sampled}");
-                assert!(
-                    sampled * sampled - exact * exact < 1e-6,
-                    "{p:?}: {exact} vs {sampled}"
-                );
+                assert!(sampled * sampled - exact * exact < 1e-6, "{p:?}: {exact} vs {sampled}");
             }
         }
     }
@@ -897,36 +687,21 @@ mod tests {
                 assert!(distance(pa, pb) < 1e-12, "arc {k}: {pa:?} vs {pb:?}");
                 let na = a.normal_at(a.start + a.sweep);
                 let nb = b.normal_at(b.start);
-                assert!(
-                    distance(na, nb) < 1e-12,
-                    "arc {k}: normals {na:?} vs {nb:?}"
-                );
+                assert!(distance(na, nb) < 1e-12, "arc {k}: normals {na:?} vs {nb:?}");
             }
             // Across each junction, along lines offset inside and outside, SDF and normal vary continuously.
-            for j in [
-                g.right_junction,
-                g.left_junction,
-                [g.crown_radius, 0.85],
-                [-g.crown_radius, 0.85],
-            ] {
+            for j in [g.right_junction, g.left_junction, [g.crown_radius, 0.85], [-g.crown_radius, 0.85]] {
                 let n = s.outward_normal(j);
                 let t = [-n[1], n[0]];
                 for offset in [-0.3, -0.01, 0.0, 0.01, 0.3] {
                     let base = [j[0] + offset * n[0], j[1] + offset * n[1]];
                     let at = |e: f64| [base[0] + e * t[0], base[1] + e * t[1]];
                     let eps = 1e-7;
-                    let (d_minus, d_plus) =
-                        (s.signed_distance(at(-eps)), s.signed_distance(at(eps)));
-                    assert!(
-                        (d_minus - d_plus).abs() < 3e-7,
-                        "jump at {j:?} offset {offset}"
-                    );
+                    let (d_minus, d_plus) = (s.signed_distance(at(-eps)), s.signed_distance(at(eps)));
+                    assert!((d_minus - d_plus).abs() < 3e-7, "jump at {j:?} offset {offset}");
                     assert_relative_eq!(s.signed_distance(base), offset, epsilon = 1e-12);
                     let (n_minus, n_plus) = (s.outward_normal(at(-eps)), s.outward_normal(at(eps)));
-                    assert!(
-                        distance(n_minus, n_plus) < 1e-6,
-                        "normal jump at {j:?} offset {offset}"
-                    );
+                    assert!(distance(n_minus, n_plus) < 1e-6, "normal jump at {j:?} offset {offset}");
                     assert!(distance(n_minus, n) < 1e-6);
                 }
             }
@@ -943,14 +718,8 @@ mod tests {
                     let q = arc.point_at(angle);
                     let n = arc.normal_at(angle);
                     let off = 1e-9;
-                    assert!(
-                        g.contains([q[0] - off * n[0], q[1] - off * n[1]]),
-                        "inside at {q:?}"
-                    );
-                    assert!(
-                        !g.contains([q[0] + off * n[0], q[1] + off * n[1]]),
-                        "outside at {q:?}"
-                    );
+                    assert!(g.contains([q[0] - off * n[0], q[1] - off * n[1]]), "inside at {q:?}");
+                    assert!(!g.contains([q[0] + off * n[0], q[1] + off * n[1]]), "outside at {q:?}");
                     assert!(g.signed_distance(q).abs() < 1e-12);
                 }
             }
@@ -982,10 +751,7 @@ mod tests {
         let mut count = 0usize;
         for i in 0..nx {
             for j in 0..ny {
-                let p = [
-                    lo[0] - h + (i as f64 + 0.5) * h,
-                    lo[1] - h + (j as f64 + 0.5) * h,
-                ];
+                let p = [lo[0] - h + (i as f64 + 0.5) * h, lo[1] - h + (j as f64 + 0.5) * h];
                 if g.contains(p) {
                     count += 1;
                 }
@@ -1006,22 +772,13 @@ mod tests {
         let outer = HorseshoeGeometry::new([0.0, 0.0], B, H, 0.0);
         for t in [0.4, 0.6, 1.0] {
             let inner = HorseshoeGeometry::new([0.0, 0.0], B, H, t);
-            assert_relative_eq!(
-                outer.area() - inner.area(),
-                outer.perimeter() * t - PI * t * t,
-                max_relative = 1e-12
-            );
+            assert_relative_eq!(outer.area() - inner.area(), outer.perimeter() * t - PI * t * t, max_relative = 1e-12);
         }
     }
 
     #[test]
     fn lining_is_the_band_between_the_outlines() {
-        let lining = Shape::HorseshoeLining {
-            centre: [0.0, 0.0],
-            span: B,
-            height: H,
-            thickness: 0.6,
-        };
+        let lining = Shape::HorseshoeLining { centre: [0.0, 0.0], span: B, height: H, thickness: 0.6 };
         assert_relative_eq!(lining.signed_distance([0.0, 3.6]), -0.3, epsilon = 1e-12);
         assert_relative_eq!(lining.signed_distance([0.0, 0.85]), 2.45, epsilon = 1e-12);
         assert_relative_eq!(lining.signed_distance([0.0, 4.0]), 0.1, epsilon = 1e-12);
@@ -1073,32 +830,19 @@ mod tests {
                 let p = rng.point_in(lo, hi);
                 let q = rng.point_in(lo, hi);
                 let (dp, dq) = (shape.signed_distance(p), shape.signed_distance(q));
-                assert!(
-                    (dp - dq).abs() <= distance(p, q) * (1.0 + 1e-12) + 1e-14,
-                    "{shape:?} {p:?} {q:?}"
-                );
+                assert!((dp - dq).abs() <= distance(p, q) * (1.0 + 1e-12) + 1e-14, "{shape:?} {p:?} {q:?}");
                 let n = shape.outward_normal(p);
                 assert_relative_eq!(n[0].hypot(n[1]), 1.0, epsilon = 1e-12);
                 let h = 1e-6;
                 let g = [
-                    (shape.signed_distance([p[0] + h, p[1]])
-                        - shape.signed_distance([p[0] - h, p[1]]))
-                        / (2.0 * h),
-                    (shape.signed_distance([p[0], p[1] + h])
-                        - shape.signed_distance([p[0], p[1] - h]))
-                        / (2.0 * h),
+                    (shape.signed_distance([p[0] + h, p[1]]) - shape.signed_distance([p[0] - h, p[1]])) / (2.0 * h),
+                    (shape.signed_distance([p[0], p[1] + h]) - shape.signed_distance([p[0], p[1] - h])) / (2.0 * h),
                 ];
                 // Away from kinks of the distance (medial axis, segment), the central difference is the normal.
                 if (g[0].hypot(g[1]) - 1.0).abs() < 1e-6 {
-                    assert!(
-                        distance(g, n) < 1e-5,
-                        "{shape:?} at {p:?}: fd {g:?} vs {n:?}"
-                    );
+                    assert!(distance(g, n) < 1e-5, "{shape:?} at {p:?}: fd {g:?} vs {n:?}");
                 }
-                assert_eq!(
-                    shape.contains(p),
-                    dp < 0.0 && !matches!(shape, Shape::Segment { .. })
-                );
+                assert_eq!(shape.contains(p), dp < 0.0 && !matches!(shape, Shape::Segment { .. }));
             }
         }
     }
@@ -1121,12 +865,7 @@ mod tests {
                 Shape::Horseshoe { inset, .. } => HorseshoeGeometry::new([0.0, 0.0], B, H, inset),
                 _ => unreachable!(),
             };
-            for p in [
-                [lo[0], g.springline_y],
-                [hi[0], g.springline_y],
-                [0.0, lo[1]],
-                [0.0, hi[1]],
-            ] {
+            for p in [[lo[0], g.springline_y], [hi[0], g.springline_y], [0.0, lo[1]], [0.0, hi[1]]] {
                 assert!(shape.signed_distance(p).abs() < 1e-12);
             }
         }
@@ -1134,30 +873,19 @@ mod tests {
 
     #[test]
     fn simple_shapes_have_exact_distances() {
-        let rect = Shape::Rectangle {
-            centre: [0.0, 0.0],
-            width: 2.0,
-            height: 1.0,
-        };
+        let rect = Shape::Rectangle { centre: [0.0, 0.0], width: 2.0, height: 1.0 };
         assert_relative_eq!(rect.signed_distance([0.0, 0.0]), -0.5);
         assert_relative_eq!(rect.signed_distance([2.0, 0.0]), 1.0);
         assert_relative_eq!(rect.signed_distance([4.0, 4.5]), 5.0);
         assert_eq!(rect.outward_normal([0.9, 0.1]), [1.0, 0.0]);
         assert_eq!(rect.outward_normal([0.1, -0.4]), [0.0, -1.0]);
-        let ring = Shape::Annulus {
-            centre: [0.0, 0.0],
-            inner_radius: 2.0,
-            outer_radius: 3.0,
-        };
+        let ring = Shape::Annulus { centre: [0.0, 0.0], inner_radius: 2.0, outer_radius: 3.0 };
         assert_relative_eq!(ring.signed_distance([2.5, 0.0]), -0.5);
         assert_relative_eq!(ring.signed_distance([0.0, 0.5]), 1.5);
         assert_relative_eq!(ring.signed_distance([0.0, -4.0]), 1.0);
         assert_eq!(ring.outward_normal([2.2, 0.0]), [-1.0, 0.0]);
         assert_eq!(ring.outward_normal([0.0, 2.8]), [0.0, 1.0]);
-        let seg = Shape::Segment {
-            a: [-0.1, 0.0],
-            b: [0.1, 0.0],
-        };
+        let seg = Shape::Segment { a: [-0.1, 0.0], b: [0.1, 0.0] };
         assert_relative_eq!(seg.signed_distance([0.0, 0.3]), 0.3);
         assert_relative_eq!(seg.signed_distance([0.4, 0.4]), 0.5);
         assert_eq!(seg.signed_distance([0.05, 0.0]), 0.0);
@@ -1182,9 +910,7 @@ mod tests {
         // Symmetric in its two segments and in their directions.
         let mut rng = Rng(9);
         for _ in 0..1000 {
-            let pts: Vec<_> = (0..4)
-                .map(|_| rng.point_in([-1.0, -1.0], [1.0, 1.0]))
-                .collect();
+            let pts: Vec<_> = (0..4).map(|_| rng.point_in([-1.0, -1.0], [1.0, 1.0])).collect();
             let x = segments_cross(pts[0], pts[1], pts[2], pts[3]);
             assert_eq!(x, segments_cross(pts[2], pts[3], pts[0], pts[1]));
             assert_eq!(x, segments_cross(pts[1], pts[0], pts[3], pts[2]));
@@ -1202,23 +928,11 @@ mod tests {
             "shape = \"horseshoe-lining\"\ncentre = [0.0, 0.0]\nspan = 6.1\nheight = 7.8\nthickness = 0.6\n",
         )
         .expect("parse lining");
-        assert_eq!(
-            parsed,
-            Shape::HorseshoeLining {
-                centre: [0.0, 0.0],
-                span: 6.1,
-                height: 7.8,
-                thickness: 0.6
-            }
-        );
-        let defaulted: Shape = toml::from_str(
-            "shape = \"horseshoe\"\ncentre = [0.0, 0.0]\nspan = 6.1\nheight = 7.8\n",
-        )
-        .expect("parse");
+        assert_eq!(parsed, Shape::HorseshoeLining { centre: [0.0, 0.0], span: 6.1, height: 7.8, thickness: 0.6 });
+        let defaulted: Shape =
+            toml::from_str("shape = \"horseshoe\"\ncentre = [0.0, 0.0]\nspan = 6.1\nheight = 7.8\n").expect("parse");
         assert_eq!(defaulted, horseshoe(0.0));
-        let unknown = toml::from_str::<Shape>(
-            "shape = \"circle\"\ncentre = [0.0, 0.0]\nradius = 1.0\nradiu = 2.0\n",
-        );
+        let unknown = toml::from_str::<Shape>("shape = \"circle\"\ncentre = [0.0, 0.0]\nradius = 1.0\nradiu = 2.0\n");
         assert!(unknown.is_err());
         assert!(toml::from_str::<Shape>("shape = \"ellipse\"\ncentre = [0.0, 0.0]\n").is_err());
     }
@@ -1229,108 +943,36 @@ mod tests {
             assert_eq!(shape.validate(), Ok(()), "{shape:?}");
         }
         let err = |s: Shape| s.validate().expect_err("must be rejected");
-        assert_eq!(
-            err(Shape::Circle {
-                centre: [0.0, 0.0],
-                radius: -1.0
-            }),
-            "radius = -1 must be positive and finite"
-        );
+        assert_eq!(err(Shape::Circle { centre: [0.0, 0.0], radius: -1.0 }), "radius = -1 must be positive and finite");
+        assert!(err(Shape::Rectangle { centre: [0.0, 0.0], width: 0.0, height: 1.0 }).starts_with("width = 0 "));
         assert!(
-            err(Shape::Rectangle {
-                centre: [0.0, 0.0],
-                width: 0.0,
-                height: 1.0
-            })
-            .starts_with("width = 0 ")
-        );
-        assert!(
-            err(Shape::Rectangle {
-                centre: [f64::NAN, 0.0],
-                width: 1.0,
-                height: 1.0
-            })
-            .starts_with("centre = [NaN, 0] ")
+            err(Shape::Rectangle { centre: [f64::NAN, 0.0], width: 1.0, height: 1.0 })
+                .starts_with("centre = [NaN, 0] ")
         );
         assert_eq!(
-            err(Shape::Annulus {
-                centre: [0.0, 0.0],
-                inner_radius: 3.0,
-                outer_radius: 2.0
-            }),
+            err(Shape::Annulus { centre: [0.0, 0.0], inner_radius: 3.0, outer_radius: 2.0 }),
             "inner_radius = 3 must be less than outer_radius = 2"
         );
-        let thick = err(Shape::HorseshoeLining {
-            centre: [0.0, 0.0],
-            span: B,
-            height: H,
-            thickness: 4.0,
-        });
-        assert!(
-            thick.starts_with("thickness = 4 must be less than the opening's smallest"),
-            "{thick}"
-        );
+        let thick = err(Shape::HorseshoeLining { centre: [0.0, 0.0], span: B, height: H, thickness: 4.0 });
+        assert!(thick.starts_with("thickness = 4 must be less than the opening's smallest"), "{thick}");
         assert!(thick.contains("2.7216"), "{thick}");
         assert!(
-            err(Shape::HorseshoeLining {
-                centre: [0.0, 0.0],
-                span: B,
-                height: H,
-                thickness: 0.0
-            })
-            .starts_with("thickness = 0 ")
+            err(Shape::HorseshoeLining { centre: [0.0, 0.0], span: B, height: H, thickness: 0.0 })
+                .starts_with("thickness = 0 ")
         );
         assert!(
-            err(Shape::Horseshoe {
-                centre: [0.0, 0.0],
-                span: B,
-                height: H,
-                inset: -0.1
-            })
-            .starts_with("inset = -0.1 ")
+            err(Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: H, inset: -0.1 }).starts_with("inset = -0.1 ")
+        );
+        assert!(err(Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: H, inset: 3.0 }).starts_with("inset = 3 "));
+        assert!(
+            err(Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: 5.0, inset: 0.0 }).starts_with("height = 5 ")
         );
         assert!(
-            err(Shape::Horseshoe {
-                centre: [0.0, 0.0],
-                span: B,
-                height: H,
-                inset: 3.0
-            })
-            .starts_with("inset = 3 ")
+            err(Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: 10.0, inset: 0.0 }).starts_with("height = 10 ")
         );
         assert!(
-            err(Shape::Horseshoe {
-                centre: [0.0, 0.0],
-                span: B,
-                height: 5.0,
-                inset: 0.0
-            })
-            .starts_with("height = 5 ")
+            err(Shape::Horseshoe { centre: [0.0, 0.0], span: -6.1, height: H, inset: 0.0 }).starts_with("span = -6.1 ")
         );
-        assert!(
-            err(Shape::Horseshoe {
-                centre: [0.0, 0.0],
-                span: B,
-                height: 10.0,
-                inset: 0.0
-            })
-            .starts_with("height = 10 ")
-        );
-        assert!(
-            err(Shape::Horseshoe {
-                centre: [0.0, 0.0],
-                span: -6.1,
-                height: H,
-                inset: 0.0
-            })
-            .starts_with("span = -6.1 ")
-        );
-        assert!(
-            err(Shape::Segment {
-                a: [1.0, 1.0],
-                b: [1.0, 1.0]
-            })
-            .starts_with("b = [1, 1] ")
-        );
+        assert!(err(Shape::Segment { a: [1.0, 1.0], b: [1.0, 1.0] }).starts_with("b = [1, 1] "));
     }
 }

@@ -62,9 +62,7 @@ pub fn mls_linear_weights(
         return None;
     }
     let total: f64 = support.iter().map(|(_, w, _)| w).sum();
-    let mean = support.iter().fold([0.0, 0.0], |m, (_, w, d)| {
-        [m[0] + w * d[0], m[1] + w * d[1]]
-    });
+    let mean = support.iter().fold([0.0, 0.0], |m, (_, w, d)| [m[0] + w * d[0], m[1] + w * d[1]]);
     let mean = [mean[0] / total, mean[1] / total];
     let (mut cxx, mut cxy, mut cyy) = (0.0, 0.0, 0.0);
     for (_, w, d) in &support {
@@ -81,10 +79,7 @@ pub fn mls_linear_weights(
     }
     let det = cxx * cyy - cxy * cxy;
     // g = C⁻¹ d̄: the value at the probe is f̄ − d̄ᵀ C⁻¹ Σ (w/W)(d − d̄)(f − f̄).
-    let g = [
-        (cyy * mean[0] - cxy * mean[1]) / det,
-        (cxx * mean[1] - cxy * mean[0]) / det,
-    ];
+    let g = [(cyy * mean[0] - cxy * mean[1]) / det, (cxx * mean[1] - cxy * mean[0]) / det];
     Some(
         support
             .into_iter()
@@ -115,11 +110,7 @@ pub fn mls_linear(
     let shape = mls_linear_weights(points, candidates, probe, radius)?;
     values
         .iter()
-        .map(|field| {
-            shape.iter().try_fold(0.0, |acc, &(j, phi)| {
-                field.get(j as usize).map(|f| acc + phi * f)
-            })
-        })
+        .map(|field| shape.iter().try_fold(0.0, |acc, &(j, phi)| field.get(j as usize).map(|f| acc + phi * f)))
         .collect()
 }
 
@@ -144,9 +135,7 @@ mod tests {
     fn lattice(dx: f64, x: (f64, f64), y: (f64, f64)) -> Vec<[f64; 2]> {
         let nx = ((x.1 - x.0) / dx).round() as usize;
         let ny = ((y.1 - y.0) / dx).round() as usize;
-        (0..=ny)
-            .flat_map(|b| (0..=nx).map(move |a| [x.0 + a as f64 * dx, y.0 + b as f64 * dx]))
-            .collect()
+        (0..=ny).flat_map(|b| (0..=nx).map(move |a| [x.0 + a as f64 * dx, y.0 + b as f64 * dx])).collect()
     }
 
     fn all(points: &[[f64; 2]]) -> Vec<u32> {
@@ -167,12 +156,7 @@ mod tests {
         let g: Vec<f64> = points.iter().map(|p| second_linear(*p)).collect();
         let got = mls_linear(points, &all(points), &[&f, &g], probe, radius)
             .unwrap_or_else(|| panic!("no value at {probe:?}"));
-        assert!(
-            (got[0] - linear(probe)).abs() < 1e-12 * 10.0,
-            "{probe:?}: {} vs {}",
-            got[0],
-            linear(probe)
-        );
+        assert!((got[0] - linear(probe)).abs() < 1e-12 * 10.0, "{probe:?}: {} vs {}", got[0], linear(probe));
         assert!(
             (got[1] - second_linear(probe)).abs() < 1e-12 * 5e6,
             "{probe:?}: {} vs {}",
@@ -228,9 +212,7 @@ mod tests {
         // Measured: dx = 0.1 → 1.33e-2, 0.05 → 3.32e-3, 0.025 → 8.29e-4 (second order, ratio 4.0).
         let f = |p: [f64; 2]| p[0] * p[0] + p[0] * p[1] + 2.0 * p[1] * p[1];
         let mut rng = SplitMix64(13);
-        let probes: Vec<[f64; 2]> = (0..100)
-            .map(|_| [rng.uniform() - 0.5, rng.uniform() - 0.5])
-            .collect();
+        let probes: Vec<[f64; 2]> = (0..100).map(|_| [rng.uniform() - 0.5, rng.uniform() - 0.5]).collect();
         let mut errors = Vec::new();
         for dx in [0.1, 0.05, 0.025] {
             let points = lattice(dx, (-1.0, 1.0), (-1.0, 1.0));
@@ -239,8 +221,7 @@ mod tests {
             let worst = probes
                 .iter()
                 .map(|&p| {
-                    let got =
-                        mls_linear(&points, &candidates, &[&values], p, 2.5 * dx).expect("value");
+                    let got = mls_linear(&points, &candidates, &[&values], p, 2.5 * dx).expect("value");
                     (got[0] - f(p)).abs()
                 })
                 .fold(0.0, f64::max);
@@ -250,10 +231,7 @@ mod tests {
         assert!(errors[0] < 0.016, "{errors:?}");
         for pair in errors.windows(2) {
             let ratio = pair[0] / pair[1];
-            assert!(
-                ratio > 3.5 && ratio < 4.5,
-                "convergence ratio {ratio} ({errors:?})"
-            );
+            assert!(ratio > 3.5 && ratio < 4.5, "convergence ratio {ratio} ({errors:?})");
         }
     }
 
@@ -264,47 +242,23 @@ mod tests {
         assert_eq!(mls_linear(&two, &[0, 1], &[&f], [0.05, 0.0], 1.0), None);
         // Three in range but one more out of range: still only two usable.
         let spread = [[0.0, 0.0], [0.1, 0.0], [0.0, 0.1], [5.0, 5.0]];
-        assert_eq!(
-            mls_linear(&spread, &[0, 1, 3], &[&f], [0.0, 0.0], 1.0),
-            None
-        );
+        assert_eq!(mls_linear(&spread, &[0, 1, 3], &[&f], [0.0, 0.0], 1.0), None);
         assert!(mls_linear(&spread, &[0, 1, 2], &[&f], [0.0, 0.0], 1.0).is_some());
         assert_eq!(mls_linear(&spread, &[], &[&f], [0.0, 0.0], 1.0), None);
         // Collinear and nearly collinear (offset 1e-3 of the radius) triples.
         let collinear = [[0.0, 0.0], [0.1, 0.1], [0.2, 0.2]];
-        assert_eq!(
-            mls_linear(&collinear, &[0, 1, 2], &[&f], [0.1, 0.0], 0.5),
-            None
-        );
+        assert_eq!(mls_linear(&collinear, &[0, 1, 2], &[&f], [0.1, 0.0], 0.5), None);
         let nearly = [[0.0, 0.0], [0.1, 0.0005], [0.2, 0.0]];
-        assert_eq!(
-            mls_linear(&nearly, &[0, 1, 2], &[&f], [0.1, 0.0], 0.5),
-            None
-        );
+        assert_eq!(mls_linear(&nearly, &[0, 1, 2], &[&f], [0.1, 0.0], 0.5), None);
         // Bad radius or probe.
         for radius in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            assert_eq!(
-                mls_linear(&spread, &[0, 1, 2], &[&f], [0.0, 0.0], radius),
-                None
-            );
+            assert_eq!(mls_linear(&spread, &[0, 1, 2], &[&f], [0.0, 0.0], radius), None);
         }
-        assert_eq!(
-            mls_linear(&spread, &[0, 1, 2], &[&f], [f64::NAN, 0.0], 1.0),
-            None
-        );
+        assert_eq!(mls_linear(&spread, &[0, 1, 2], &[&f], [f64::NAN, 0.0], 1.0), None);
         // Indices out of range for the points or for a field.
-        assert_eq!(
-            mls_linear(&spread, &[0, 1, 2, 9], &[&f], [0.0, 0.0], 1.0),
-            None
-        );
-        assert_eq!(
-            mls_linear(&spread, &[0, 1, 2], &[&f[..2]], [0.0, 0.0], 1.0),
-            None
-        );
+        assert_eq!(mls_linear(&spread, &[0, 1, 2, 9], &[&f], [0.0, 0.0], 1.0), None);
+        assert_eq!(mls_linear(&spread, &[0, 1, 2], &[&f[..2]], [0.0, 0.0], 1.0), None);
         // No fields: an empty result, not None.
-        assert_eq!(
-            mls_linear(&spread, &[0, 1, 2], &[], [0.0, 0.0], 1.0),
-            Some(vec![])
-        );
+        assert_eq!(mls_linear(&spread, &[0, 1, 2], &[], [0.0, 0.0], 1.0), Some(vec![]));
     }
 }

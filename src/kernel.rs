@@ -260,11 +260,7 @@ mod tests {
                 let eps = 1e-6 * h;
                 let fd = (k.value(r + eps, h) - k.value(r - eps, h)) / (2.0 * eps);
                 let d = k.derivative(r, h);
-                assert!(
-                    (fd - d).abs() <= 1e-7 * scale,
-                    "{} r={r}: dW/dr={d:e}, FD={fd:e}",
-                    k.name()
-                );
+                assert!((fd - d).abs() <= 1e-7 * scale, "{} r={r}: dW/dr={d:e}, FD={fd:e}", k.name());
             }
         }
     }
@@ -282,11 +278,7 @@ mod tests {
                 let dw = (k.value(below, h) - k.value(above, h)).abs();
                 let dd = (k.derivative(below, h) - k.derivative(above, h)).abs();
                 assert!(dw <= 1e-10 * scale_w, "{} W jumps at q={knot}", k.name());
-                assert!(
-                    dd <= 1e-10 * scale_d,
-                    "{} dW/dr jumps at q={knot}",
-                    k.name()
-                );
+                assert!(dd <= 1e-10 * scale_d, "{} dW/dr jumps at q={knot}", k.name());
             }
             let edge = k.support() * h;
             assert_eq!(k.value(edge, h), 0.0);
@@ -323,11 +315,7 @@ mod tests {
         //   quintic-spline −4.5e-5 / 5.6e-5
         check_lattice_sums(
             1.3,
-            &[
-                ("cubic-spline", 5.3e-5, 1.07e-3),
-                ("wendland-c2", 1.05e-2, 1.05e-2),
-                ("quintic-spline", 4.5e-5, 5.6e-5),
-            ],
+            &[("cubic-spline", 5.3e-5, 1.07e-3), ("wendland-c2", 1.05e-2, 1.05e-2), ("quintic-spline", 4.5e-5, 5.6e-5)],
         );
     }
 
@@ -356,14 +344,8 @@ mod tests {
             let dev_node = (lattice_sum(k, dx, h, [0.0, 0.0]) - 1.0).abs();
             let dev_off = lattice_worst_off_node(k, dx, h);
             println!("{name} h={h_over_dx}dx: node {dev_node:.3e}, worst in cell {dev_off:.3e}");
-            assert!(
-                dev_node <= 1.2 * node,
-                "{name}: node deviation {dev_node:e}"
-            );
-            assert!(
-                dev_off <= 1.2 * off_node,
-                "{name}: off-node deviation {dev_off:e}"
-            );
+            assert!(dev_node <= 1.2 * node, "{name}: node deviation {dev_node:e}");
+            assert!(dev_off <= 1.2 * off_node, "{name}: off-node deviation {dev_off:e}");
         }
     }
 
@@ -372,21 +354,14 @@ mod tests {
         let h = 0.02;
         for k in KERNELS {
             assert_eq!(k.gradient([0.0, 0.0], h), [0.0, 0.0]);
-            for (i, rij) in [[0.011, -0.004], [-0.03, 0.017], [0.0, 0.025], [1e-9, 0.0]]
-                .iter()
-                .enumerate()
-            {
+            for (i, rij) in [[0.011, -0.004], [-0.03, 0.017], [0.0, 0.025], [1e-9, 0.0]].iter().enumerate() {
                 let g = k.gradient(*rij, h);
                 let g_back = k.gradient([-rij[0], -rij[1]], h);
                 assert_eq!(g, [-g_back[0], -g_back[1]], "{} case {i}", k.name());
                 let cross = g[0] * rij[1] - g[1] * rij[0];
                 let dot = g[0] * rij[0] + g[1] * rij[1];
                 let scale = (g[0].abs() + g[1].abs()) * (rij[0].abs() + rij[1].abs());
-                assert!(
-                    cross.abs() <= 1e-14 * scale,
-                    "{} gradient not radial",
-                    k.name()
-                );
+                assert!(cross.abs() <= 1e-14 * scale, "{} gradient not radial", k.name());
                 assert!(dot <= 0.0, "{} gradient points outward", k.name());
             }
         }

@@ -142,7 +142,9 @@ fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Scene, String>
     let text = match builtin::scene_text(name_or_path) {
         Some(t) => t.to_string(),
         None => std::fs::read_to_string(name_or_path).map_err(|e| {
-            format!("scene \"{name_or_path}\" is neither a built-in scene (see `iksph scenes`) nor a readable file: {e}")
+            format!(
+                "scene \"{name_or_path}\" is neither a built-in scene (see `iksph scenes`) nor a readable file: {e}"
+            )
         })?,
     };
     Scene::from_toml(&text, overrides).map_err(|e| e.to_string())

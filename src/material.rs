@@ -96,10 +96,7 @@ impl MaterialSpec {
         if self.can_fail
             && (self.cohesion.is_none() || self.friction_angle_deg.is_none() || self.tensile_strength.is_none())
         {
-            return Err(format!(
-                "{} = true needs cohesion, friction_angle_deg and tensile_strength",
-                key("can_fail")
-            ));
+            return Err(format!("{} = true needs cohesion, friction_angle_deg and tensile_strength", key("can_fail")));
         }
         if !(self.eos.gruneisen.is_finite() && self.eos.gruneisen >= 0.0) {
             return Err(format!("{} = {} must be non-negative", key("eos.gruneisen"), self.eos.gruneisen));

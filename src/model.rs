@@ -3,12 +3,12 @@
 //! shapes), ghost layers for the edge conditions, cracks and stages.
 
 use crate::boundary::{BoundarySpec, Ghost, Lattice, build_ghosts};
+use crate::fracture::{Group, Strength, quantity, uniform, weibull};
 use crate::kernel::{Kernel, kernel_by_name};
 use crate::material::Material;
 use crate::particles::{Particles, Phase};
 use crate::scene::{CrackSpec, RegionSpec, Scene, StageAction, StageSpec};
 use crate::stress::Stress;
-use crate::fracture::{Group, Strength, quantity, uniform, weibull};
 
 /// Sets particle i's strength and, under heterogeneity, its Young's modulus, cohesion
 /// and tensile strength from Weibull draws with the material's mean (paper eq. 16,
@@ -104,8 +104,9 @@ impl Model {
         for j in 0..lattice.ny {
             for i in 0..lattice.nx {
                 let centre = lattice.centre(i as i64, j as i64);
-                let cell = cut_cell(&regions, &region_at, centre, d.dx)
-                    .ok_or_else(|| format!("regions: the point {centre:?} lies in no region; give the first region no shape"))?;
+                let cell = cut_cell(&regions, &region_at, centre, d.dx).ok_or_else(|| {
+                    format!("regions: the point {centre:?} lies in no region; give the first region no shape")
+                })?;
                 particles.push_void(cell.position, cell.region as u16, cell.volume);
                 let r = &regions[cell.region];
                 let k = particles.len() - 1;
@@ -113,9 +114,8 @@ impl Model {
                     Some(m) => {
                         let mi = material_names.iter().position(|n| *n == m).expect("validated material");
                         let mat = &materials[mi];
-                        let s0 = initial_stress.map_or(Stress::ZERO, |s| {
-                            Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1]))
-                        });
+                        let s0 = initial_stress
+                            .map_or(Stress::ZERO, |s| Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1])));
                         particles.make_solid(k, mi as u32, mat.spec.rho, mat.shear_modulus, mat.bulk_modulus, s0);
                         draw_properties(&mut particles, k, mat, seed);
                     }
@@ -208,14 +208,7 @@ impl Model {
                     let seed = self.scene.fracture.as_ref().map_or(1, |f| f.seed);
                     for i in 0..self.particles.len() {
                         if self.particles.region[i] == r {
-                            self.particles.make_solid(
-                                i,
-                                mi,
-                                m.spec.rho,
-                                m.shear_modulus,
-                                m.bulk_modulus,
-                                Stress::ZERO,
-                            );
+                            self.particles.make_solid(i, mi, m.spec.rho, m.shear_modulus, m.bulk_modulus, Stress::ZERO);
                             draw_properties(&mut self.particles, i, m, seed);
                         }
                     }
@@ -268,9 +261,9 @@ fn cut_cell(
     dx: f64,
 ) -> Option<CellParticle> {
     let full = CellParticle { region: region_at(centre)?, position: centre, volume: dx * dx };
-    let near_void = regions.iter().any(|r| {
-        r.material.is_none() && r.shape.as_ref().is_some_and(|s| s.signed_distance(centre).abs() < 0.75 * dx)
-    });
+    let near_void = regions
+        .iter()
+        .any(|r| r.material.is_none() && r.shape.as_ref().is_some_and(|s| s.signed_distance(centre).abs() < 0.75 * dx));
     if !near_void {
         return Some(full);
     }

@@ -49,16 +49,8 @@ fn within(a: [f64; 2], b: [f64; 2], radius_sq: f64) -> bool {
 
 /// Checks the common preconditions; panics with a clear message on misuse.
 fn check_inputs(points: &[[f64; 2]], n_query: usize) {
-    assert!(
-        n_query <= points.len(),
-        "n_query ({n_query}) exceeds the number of points ({})",
-        points.len()
-    );
-    assert!(
-        u32::try_from(points.len()).is_ok(),
-        "more than u32::MAX points ({})",
-        points.len()
-    );
+    assert!(n_query <= points.len(), "n_query ({n_query}) exceeds the number of points ({})", points.len());
+    assert!(u32::try_from(points.len()).is_ok(), "more than u32::MAX points ({})", points.len());
 }
 
 /// Queries handled by one rayon task.
@@ -112,11 +104,8 @@ impl CellGrid {
             (nx, ny) = cells_for(cell);
         }
         // A bounding box too large for f64 (extent = inf) collapses to one cell.
-        let (nx, ny, inv_cell) = if nx * ny <= max_cells {
-            (nx as usize, ny as usize, 1.0 / cell)
-        } else {
-            (1, 1, 0.0)
-        };
+        let (nx, ny, inv_cell) =
+            if nx * ny <= max_cells { (nx as usize, ny as usize, 1.0 / cell) } else { (1, 1, 0.0) };
         let mut grid = CellGrid {
             origin: lo,
             inv_cell,
@@ -127,16 +116,8 @@ impl CellGrid {
             sorted_point: Vec::new(),
             radius_sq: radius * radius,
         };
-        let cell_of: Vec<usize> = points
-            .iter()
-            .map(|p| {
-                if finite(p) {
-                    grid.cell_index(*p)
-                } else {
-                    usize::MAX
-                }
-            })
-            .collect();
+        let cell_of: Vec<usize> =
+            points.iter().map(|p| if finite(p) { grid.cell_index(*p) } else { usize::MAX }).collect();
         for &c in cell_of.iter().filter(|&&c| c != usize::MAX) {
             grid.cell_start[c + 1] += 1;
         }
@@ -209,10 +190,7 @@ pub fn cell_list(points: &[[f64; 2]], n_query: usize, radius: f64) -> NeighbourL
         return brute_force(points, n_query, radius);
     }
     if !grid_radius(radius) {
-        return NeighbourList {
-            offsets: vec![0; n_query + 1],
-            indices: Vec::new(),
-        };
+        return NeighbourList { offsets: vec![0; n_query + 1], indices: Vec::new() };
     }
     let grid = CellGrid::new(points, radius);
     let n_tasks = n_query.div_ceil(QUERIES_PER_TASK);
@@ -308,10 +286,7 @@ pub fn points_within(points: &[[f64; 2]], probe: [f64; 2], radius: f64) -> Vec<u
         return Vec::new();
     }
     let radius_sq = radius * radius;
-    (0..points.len())
-        .filter(|&j| within(probe, points[j], radius_sq))
-        .map(|j| j as u32)
-        .collect()
+    (0..points.len()).filter(|&j| within(probe, points[j], radius_sq)).map(|j| j as u32).collect()
 }
 
 /// Verlet-skin bookkeeping: tracks displacement since the last build and says when a rebuild is needed (max displacement > skin/2).
@@ -332,14 +307,8 @@ impl RebuildPolicy {
     /// # Panics
     /// If `skin` is negative or not finite.
     pub fn new(skin: f64) -> Self {
-        assert!(
-            skin >= 0.0 && skin.is_finite(),
-            "skin must be finite and >= 0, got {skin}"
-        );
-        RebuildPolicy {
-            skin,
-            reference: None,
-        }
+        assert!(skin >= 0.0 && skin.is_finite(), "skin must be finite and >= 0, got {skin}");
+        RebuildPolicy { skin, reference: None }
     }
 
     /// The skin width (m).
@@ -366,10 +335,7 @@ impl RebuildPolicy {
 
     /// Largest displacement since the last build, or `None` if never built or the point count changed.
     pub fn max_displacement(&self, points: &[[f64; 2]]) -> Option<f64> {
-        let reference = self
-            .reference
-            .as_ref()
-            .filter(|r| r.len() == points.len())?;
+        let reference = self.reference.as_ref().filter(|r| r.len() == points.len())?;
         let max_sq = points
             .par_iter()
             .zip(reference.par_iter())
@@ -424,25 +390,13 @@ mod tests {
     }
 
     fn uniform_points(rng: &mut SplitMix64, n: usize, lo: f64, hi: f64) -> Vec<[f64; 2]> {
-        (0..n)
-            .map(|_| {
-                [
-                    lo + (hi - lo) * rng.uniform(),
-                    lo + (hi - lo) * rng.uniform(),
-                ]
-            })
-            .collect()
+        (0..n).map(|_| [lo + (hi - lo) * rng.uniform(), lo + (hi - lo) * rng.uniform()]).collect()
     }
 
     fn assert_same(points: &[[f64; 2]], n_query: usize, radius: f64) -> NeighbourList {
         let fast = cell_list(points, n_query, radius);
         let slow = brute_force(points, n_query, radius);
-        assert_eq!(
-            fast,
-            slow,
-            "cell_list != brute_force (n={}, n_query={n_query}, r={radius})",
-            points.len()
-        );
+        assert_eq!(fast, slow, "cell_list != brute_force (n={}, n_query={n_query}, r={radius})", points.len());
         assert_eq!(fast.len(), n_query);
         assert_eq!(fast.offsets.len(), n_query + 1);
         fast
@@ -451,13 +405,7 @@ mod tests {
     #[test]
     fn matches_brute_force_on_uniform_random_points() {
         let mut rng = SplitMix64(1);
-        for (n, radius) in [
-            (2000, 0.03),
-            (2000, 0.1),
-            (500, 0.5),
-            (300, 2.0),
-            (1000, 1e-3),
-        ] {
+        for (n, radius) in [(2000, 0.03), (2000, 0.1), (500, 0.5), (300, 2.0), (1000, 1e-3)] {
             let points = uniform_points(&mut rng, n, -1.0, 1.0);
             let list = assert_same(&points, n, radius);
             if radius == 0.1 {
@@ -472,16 +420,9 @@ mod tests {
     fn matches_brute_force_on_clustered_points() {
         let mut rng = SplitMix64(2);
         let mut points = Vec::new();
-        for (centre, sigma, count) in [
-            ([0.0, 0.0], 0.002, 800),
-            ([0.3, -0.2], 0.05, 600),
-            ([-0.5, 0.4], 1e-6, 300),
-        ] {
+        for (centre, sigma, count) in [([0.0, 0.0], 0.002, 800), ([0.3, -0.2], 0.05, 600), ([-0.5, 0.4], 1e-6, 300)] {
             for _ in 0..count {
-                points.push([
-                    centre[0] + sigma * rng.normal(),
-                    centre[1] + sigma * rng.normal(),
-                ]);
+                points.push([centre[0] + sigma * rng.normal(), centre[1] + sigma * rng.normal()]);
             }
         }
         points.extend(uniform_points(&mut rng, 300, -1.0, 1.0));
@@ -495,9 +436,7 @@ mod tests {
     fn lattice_at_exactly_the_radius_is_excluded() {
         // Spacing 0.25 is exact in binary, so lattice neighbours sit at distance exactly `radius`.
         let spacing = 0.25;
-        let points: Vec<[f64; 2]> = (0..400)
-            .map(|k| [(k % 20) as f64 * spacing, (k / 20) as f64 * spacing])
-            .collect();
+        let points: Vec<[f64; 2]> = (0..400).map(|k| [(k % 20) as f64 * spacing, (k / 20) as f64 * spacing]).collect();
         let at_radius = assert_same(&points, points.len(), spacing);
         assert_eq!(at_radius.pair_count(), 0);
         let just_above = assert_same(&points, points.len(), spacing * (1.0 + 1e-12));
@@ -505,9 +444,8 @@ mod tests {
         // Diagonal neighbours at √2·spacing, a distance that rounds either way.
         assert_same(&points, points.len(), spacing * std::f64::consts::SQRT_2);
         // Spacing 0.1 is inexact: distances land just below or above; both searches must agree.
-        let inexact: Vec<[f64; 2]> = (0..400)
-            .map(|k| [(k % 20) as f64 * 0.1 + 3.7, (k / 20) as f64 * 0.1 - 1.3])
-            .collect();
+        let inexact: Vec<[f64; 2]> =
+            (0..400).map(|k| [(k % 20) as f64 * 0.1 + 3.7, (k / 20) as f64 * 0.1 - 1.3]).collect();
         for radius in [0.1, 0.2, 0.1 * std::f64::consts::SQRT_2, 0.3] {
             assert_same(&inexact, inexact.len(), radius);
         }
@@ -533,10 +471,7 @@ mod tests {
         assert_eq!(assert_same(&points, 400, 0.0).pair_count(), 0);
         assert_eq!(assert_same(&points, 400, -1.0).pair_count(), 0);
         assert_eq!(cell_list(&points, 400, f64::NAN).pair_count(), 0);
-        assert_eq!(
-            assert_same(&points, 400, f64::INFINITY).pair_count(),
-            400 * 399
-        );
+        assert_eq!(assert_same(&points, 400, f64::INFINITY).pair_count(), 400 * 399);
         // A non-finite point neither has nor is a neighbour.
         let mut with_nan = points.clone();
         with_nan[5] = [f64::NAN, 0.5];
@@ -557,10 +492,8 @@ mod tests {
         let extreme = vec![[-1.5e308, 0.0], [1.5e308, 0.0], [1.5e308, 1e-3], [0.0, 0.0]];
         assert_eq!(assert_same(&extreme, 4, 0.01).pair_count(), 2);
         // Coordinates far from the origin.
-        let offset: Vec<[f64; 2]> = uniform_points(&mut rng, 1000, 0.0, 1.0)
-            .iter()
-            .map(|p| [p[0] + 1e6, p[1] - 3e7])
-            .collect();
+        let offset: Vec<[f64; 2]> =
+            uniform_points(&mut rng, 1000, 0.0, 1.0).iter().map(|p| [p[0] + 1e6, p[1] - 3e7]).collect();
         assert_same(&offset, offset.len(), 0.05);
     }
 
@@ -569,10 +502,7 @@ mod tests {
         let mut rng = SplitMix64(5);
         let points = uniform_points(&mut rng, 5000, 0.0, 1.0);
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("thread pool");
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
             pool.install(|| cell_list(&points, 4000, 0.03))
         };
         let single = run(1);
@@ -643,10 +573,7 @@ mod tests {
             let exact = brute_force(&points, points.len(), support);
             for i in 0..points.len() {
                 for j in exact.of(i) {
-                    assert!(
-                        list.of(i).binary_search(j).is_ok(),
-                        "pair ({i},{j}) missing from skin list"
-                    );
+                    assert!(list.of(i).binary_search(j).is_ok(), "pair ({i},{j}) missing from skin list");
                 }
             }
         }

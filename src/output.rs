@@ -33,9 +33,8 @@ pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
         vm.push(s.von_mises());
     }
     let group: Vec<i32> = particles.region.iter().map(|&r| r as i32).collect();
-    let material: Vec<i32> = (0..n)
-        .map(|i| if particles.phase[i] == Phase::Solid { particles.material[i] as i32 } else { -1 })
-        .collect();
+    let material: Vec<i32> =
+        (0..n).map(|i| if particles.phase[i] == Phase::Solid { particles.material[i] as i32 } else { -1 }).collect();
     let xi: Vec<f64> = (0..n).map(|i| particles.xi(i)).collect();
     let failure: Vec<u8> = particles.failure.iter().map(|f| f.code()).collect();
     let water: Vec<u8> = particles.group.iter().map(|g| g.code()).collect();
@@ -114,11 +113,10 @@ impl RunWriter {
 
     fn snapshot(&mut self, sim: &Simulation, label: &str) {
         let file = format!("{}_{:03}_{label}.vtu", self.name, self.snapshots.len());
-        let result = write_snapshot(&self.dir.join(&file), &sim.model.particles)
-            .and_then(|_| {
-                self.snapshots.push((sim.time, file));
-                write_pvd(&self.dir.join(format!("{}.pvd", self.name)), &self.snapshots)
-            });
+        let result = write_snapshot(&self.dir.join(&file), &sim.model.particles).and_then(|_| {
+            self.snapshots.push((sim.time, file));
+            write_pvd(&self.dir.join(format!("{}.pvd", self.name)), &self.snapshots)
+        });
         if let Err(e) = result {
             self.error.get_or_insert(e);
         }
@@ -189,7 +187,11 @@ impl Observer for RunWriter {
     fn stage_finished(&mut self, sim: &Simulation, summary: &StageSummary) {
         if sim.model.scene.fracture.is_some() && sim.model.stages.iter().any(|s| s.name == summary.name) {
             let file = format!("sigma3-{}.png", summary.name);
-            if let Err(e) = sigma3_map(&self.dir.join(file), &sim.model.particles, &format!("{}: sigma3 at the end of stage {}", self.name, summary.name)) {
+            if let Err(e) = sigma3_map(
+                &self.dir.join(file),
+                &sim.model.particles,
+                &format!("{}: sigma3 at the end of stage {}", self.name, summary.name),
+            ) {
                 self.error.get_or_insert(io::Error::other(e.to_string()));
             }
         }
@@ -248,7 +250,12 @@ pub fn sigma3_map(path: &Path, particles: &Particles, title: &str) -> Result<(),
 
 /// The figures of a fracturing run: the failure-mode map of the particles that can
 /// fail (paper Figs. 10/12/14) and the failed-particle count against the pressure.
-pub fn write_fracture_figures(dir: &Path, particles: &Particles, result: &FractureResult, dx: f64) -> Result<(), PlotError> {
+pub fn write_fracture_figures(
+    dir: &Path,
+    particles: &Particles,
+    result: &FractureResult,
+    dx: f64,
+) -> Result<(), PlotError> {
     let can_fail: Vec<usize> = (0..particles.len()).filter(|&i| particles.strength[i].is_some()).collect();
     let points: Vec<[f64; 2]> = can_fail.iter().map(|&i| particles.reference[i]).collect();
     let classes: Vec<u8> = can_fail.iter().map(|&i| particles.failure[i].code()).collect();
@@ -257,12 +264,25 @@ pub fn write_fracture_figures(dir: &Path, particles: &Particles, result: &Fractu
         Some(p) => format!("failure modes at failure, p = {:.2} MPa", p / 1e6),
         None => format!("failure modes, {}", result.stopped_by),
     };
-    category_map(&dir.join("failure-modes.png"), &title, &points, &classes, &["intact", "tensile", "shear", "detached"], &opts)?;
+    category_map(
+        &dir.join("failure-modes.png"),
+        &title,
+        &points,
+        &classes,
+        &["intact", "tensile", "shear", "detached"],
+        &opts,
+    )?;
     if !result.curve.is_empty() {
         let xs: Vec<f64> = result.curve.iter().map(|c| c.0 / 1e6).collect();
         let ys: Vec<f64> = result.curve.iter().map(|c| c.1 as f64).collect();
         let series = [Series::line_points("failed particles", &xs, &ys)];
-        xy_lines(&dir.join("pressure-failures.png"), "failed particles against internal pressure", "internal pressure p (MPa)", "failed particles", &series)?;
+        xy_lines(
+            &dir.join("pressure-failures.png"),
+            "failed particles against internal pressure",
+            "internal pressure p (MPa)",
+            "failed particles",
+            &series,
+        )?;
     }
     Ok(())
 }

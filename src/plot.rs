@@ -32,9 +32,7 @@ pub struct PlotError {
 
 impl PlotError {
     pub fn new(message: impl Into<String>) -> Self {
-        Self {
-            message: message.into(),
-        }
+        Self { message: message.into() }
     }
 }
 
@@ -115,13 +113,7 @@ pub struct MapOptions<'a> {
 
 impl Default for MapOptions<'_> {
     fn default() -> Self {
-        Self {
-            x_label: "x",
-            y_label: "y",
-            colour_map: ColourMap::Viridis,
-            range: None,
-            marker_size: 0.0,
-        }
+        Self { x_label: "x", y_label: "y", colour_map: ColourMap::Viridis, range: None, marker_size: 0.0 }
     }
 }
 
@@ -215,13 +207,7 @@ pub fn category_map(
 
 /// A simple x–y line plot with linear axes (e.g. pressure against
 /// failed-particle count). Colours by series index.
-pub fn xy_lines(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-) -> Result<(), PlotError> {
+pub fn xy_lines(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), PlotError> {
     let plan = XyPlan::new(title, x_label, y_label, series, false, false)?;
     save(path, &plan)
 }
@@ -249,13 +235,7 @@ fn ensure_fonts() -> Result<(), PlotError> {
             && register_font(FONT, FontStyle::Oblique, dejavu::sans::oblique()).is_ok()
             && register_font(FONT, FontStyle::Italic, dejavu::sans::oblique()).is_ok()
     });
-    if ok {
-        Ok(())
-    } else {
-        Err(PlotError::new(
-            "could not register the embedded DejaVu font",
-        ))
-    }
+    if ok { Ok(()) } else { Err(PlotError::new("could not register the embedded DejaVu font")) }
 }
 
 fn font(px: f64) -> TextStyle<'static> {
@@ -295,11 +275,7 @@ const CATEGORY: [RGBColor; 10] = [
 ];
 
 fn category_colour(c: u8) -> RGBColor {
-    if c == 0 {
-        CATEGORY[0]
-    } else {
-        CATEGORY[1 + (c as usize - 1) % (CATEGORY.len() - 1)]
-    }
+    if c == 0 { CATEGORY[0] } else { CATEGORY[1 + (c as usize - 1) % (CATEGORY.len() - 1)] }
 }
 
 const VIRIDIS: [(u8, u8, u8); 11] = [
@@ -332,11 +308,7 @@ const DIVERGING: [(u8, u8, u8); 11] = [
 ];
 
 fn interpolate(stops: &[(u8, u8, u8)], t: f64) -> RGBColor {
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.5 };
     let s = t * (stops.len() - 1) as f64;
     let i = (s.floor() as usize).min(stops.len() - 2);
     let f = s - i as f64;
@@ -412,16 +384,9 @@ fn log_ticks(r: (f64, f64), px: f64, gap: f64) -> (Vec<f64>, Vec<f64>) {
         (&[1, 2, 3, 5], 0.1761),
         (&[1, 2, 5], std::f64::consts::LOG10_2),
     ];
-    let set = SETS
-        .iter()
-        .find(|(_, d)| d * per_decade >= gap)
-        .map(|(s, _)| *s);
+    let set = SETS.iter().find(|(_, d)| d * per_decade >= gap).map(|(s, _)| *s);
     // With only powers of ten, label every k-th one.
-    let every = if set.is_some() {
-        1
-    } else {
-        (gap / per_decade).ceil().max(1.0) as i32
-    };
+    let every = if set.is_some() { 1 } else { (gap / per_decade).ceil().max(1.0) as i32 };
     let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
     let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
     let (mut major, mut minor) = (vec![], vec![]);
@@ -445,10 +410,7 @@ fn log_ticks(r: (f64, f64), px: f64, gap: f64) -> (Vec<f64>, Vec<f64>) {
     }
     if major.len() < 2 {
         // Less than a decade between mantissas: linear nice ticks.
-        major = nice_ticks(lo, hi, 5)
-            .into_iter()
-            .filter(|v| *v > 0.0)
-            .collect();
+        major = nice_ticks(lo, hi, 5).into_iter().filter(|v| *v > 0.0).collect();
         minor.clear();
     }
     (major, minor)
@@ -487,14 +449,12 @@ fn save<P: Plot>(path: &Path, plot: &P) -> Result<(), PlotError> {
         && !parent.as_os_str().is_empty()
         && !parent.exists()
     {
-        std::fs::create_dir_all(parent).map_err(|e| {
-            PlotError::new(format!("cannot create directory {}: {e}", parent.display()))
-        })?;
+        std::fs::create_dir_all(parent)
+            .map_err(|e| PlotError::new(format!("cannot create directory {}: {e}", parent.display())))?;
     }
     let root = BitMapBackend::new(path, plot.size()).into_drawing_area();
     plot.draw(&root)?;
-    root.present()
-        .map_err(|e| PlotError::new(format!("cannot write {}: {e}", path.display())))
+    root.present().map_err(|e| PlotError::new(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Renders into an RGB buffer (3 bytes per pixel, row-major); for tests.
@@ -521,12 +481,7 @@ fn titled_canvas<DB: DrawingBackend>(
     let (top, rest) = root.split_vertically(TITLE_H);
     let (w, h) = top.dim_in_pixel();
     let style = font(TITLE_PX).pos(Pos::new(HPos::Center, VPos::Center));
-    top.draw(&Text::new(
-        title.to_string(),
-        (w as i32 / 2, h as i32 / 2 + 4),
-        style,
-    ))
-    .map_err(de)?;
+    top.draw(&Text::new(title.to_string(), (w as i32 / 2, h as i32 / 2 + 4), style)).map_err(de)?;
     Ok(rest)
 }
 
@@ -566,12 +521,7 @@ impl Clean {
         if !run.is_empty() {
             runs.push(run);
         }
-        Ok(Self {
-            label: s.label.to_string(),
-            style: s.style,
-            colour,
-            runs,
-        })
+        Ok(Self { label: s.label.to_string(), style: s.style, colour, runs })
     }
 
     fn points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
@@ -580,11 +530,7 @@ impl Clean {
 }
 
 fn clean_all(series: &[Series], first_colour: usize, log: bool) -> Result<Vec<Clean>, PlotError> {
-    series
-        .iter()
-        .enumerate()
-        .map(|(i, s)| Clean::new(s, series_colour(first_colour + i), log))
-        .collect()
+    series.iter().enumerate().map(|(i, s)| Clean::new(s, series_colour(first_colour + i), log)).collect()
 }
 
 /// Min and max of the finite values of an iterator.
@@ -618,11 +564,7 @@ const LINE_W: u32 = 2;
 const MARKER_R: i32 = 4;
 
 /// Draws one cleaned series (and its legend entry) on a chart.
-fn draw_clean<'a, DB, CT>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    s: &Clean,
-    label: &str,
-) -> Result<(), PlotError>
+fn draw_clean<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, s: &Clean, label: &str) -> Result<(), PlotError>
 where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate<From = (f64, f64)>,
@@ -636,9 +578,7 @@ where
 
     if show_line {
         for run in &s.runs {
-            let anno = chart
-                .draw_series(std::iter::once(PathElement::new(run.clone(), line)))
-                .map_err(de)?;
+            let anno = chart.draw_series(std::iter::once(PathElement::new(run.clone(), line))).map_err(de)?;
             if !labelled && !label.is_empty() {
                 labelled = true;
                 anno.label(label);
@@ -649,17 +589,13 @@ where
                             + Circle::new((0, 0), MARKER_R, fill)
                     });
                 } else {
-                    anno.legend(move |(x, y)| {
-                        PathElement::new(vec![(x - 12, y), (x + 12, y)], line)
-                    });
+                    anno.legend(move |(x, y)| PathElement::new(vec![(x - 12, y), (x + 12, y)], line));
                 }
             }
         }
     }
     if show_points {
-        let anno = chart
-            .draw_series(s.points().map(|p| Circle::new(p, MARKER_R, fill)))
-            .map_err(de)?;
+        let anno = chart.draw_series(s.points().map(|p| Circle::new(p, MARKER_R, fill))).map_err(de)?;
         if !labelled && !label.is_empty() {
             labelled = true;
             anno.label(label);
@@ -668,9 +604,7 @@ where
     }
     if !labelled && !label.is_empty() {
         // No drawable point: still list the series in the legend.
-        let anno = chart
-            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-            .map_err(de)?;
+        let anno = chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>()).map_err(de)?;
         anno.label(format!("{label} (no data)"));
         anno.legend(move |(x, y)| PathElement::new(vec![(x - 12, y), (x + 12, y)], line));
     }
@@ -719,10 +653,7 @@ fn legend_corner(
     positions[best].clone()
 }
 
-fn draw_legend<'a, DB, CT>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    pos: SeriesLabelPosition,
-) -> Result<(), PlotError>
+fn draw_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, pos: SeriesLabelPosition) -> Result<(), PlotError>
 where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate,
@@ -770,23 +701,15 @@ impl XyPlan {
     ) -> Result<Self, PlotError> {
         let clean = clean_all(series, 0, log)?;
         let all = || clean.iter().flat_map(|s| s.points());
-        let (Some((x0, x1)), Some((y0, y1))) =
-            (extent(all().map(|p| p.0)), extent(all().map(|p| p.1)))
-        else {
+        let (Some((x0, x1)), Some((y0, y1))) = (extent(all().map(|p| p.0)), extent(all().map(|p| p.1))) else {
             return Err(PlotError::new(format!(
                 "\"{title}\": no {}data to plot",
                 if log { "finite positive " } else { "finite " }
             )));
         };
-        let (xr, yr) = if log {
-            (padded_log(x0, x1), padded_log(y0, y1))
-        } else {
-            (padded(x0, x1, 0.03), padded(y0, y1, 0.05))
-        };
-        let fits = series
-            .iter()
-            .map(|s| if fit { log_fit(s.x, s.y) } else { None })
-            .collect();
+        let (xr, yr) =
+            if log { (padded_log(x0, x1), padded_log(y0, y1)) } else { (padded(x0, x1, 0.03), padded(y0, y1, 0.05)) };
+        let fits = series.iter().map(|s| if fit { log_fit(s.x, s.y) } else { None }).collect();
         Ok(Self {
             title: title.to_string(),
             x_label: x_label.to_string(),
@@ -838,14 +761,8 @@ impl Plot for XyPlan {
             let (ymaj, ymin) = log_ticks(yr, ph, 30.0);
             let mut chart = builder
                 .build_cartesian_2d(
-                    (xr.0..xr.1)
-                        .log_scale()
-                        .with_key_points(xmaj)
-                        .with_light_points(xmin),
-                    (yr.0..yr.1)
-                        .log_scale()
-                        .with_key_points(ymaj)
-                        .with_light_points(ymin),
+                    (xr.0..xr.1).log_scale().with_key_points(xmaj).with_light_points(xmin),
+                    (yr.0..yr.1).log_scale().with_key_points(ymaj).with_light_points(ymin),
                 )
                 .map_err(de)?;
             chart
@@ -862,9 +779,7 @@ impl Plot for XyPlan {
                 .map_err(de)?;
             for (i, s) in self.series.iter().enumerate() {
                 draw_clean(&mut chart, s, &self.label(i))?;
-                if let (Some((p, b)), Some((xa, xb))) =
-                    (self.fits[i], extent(s.points().map(|q| q.0)))
-                {
+                if let (Some((p, b)), Some((xa, xb))) = (self.fits[i], extent(s.points().map(|q| q.0))) {
                     // Dashed fit line over the series' x range, sampled in log x.
                     let n = 32;
                     let pts: Vec<(f64, f64)> = (0..=n)
@@ -874,25 +789,18 @@ impl Plot for XyPlan {
                         })
                         .collect();
                     let style = ShapeStyle::from(s.colour).stroke_width(2);
-                    chart
-                        .draw_series(DashedLineSeries::new(pts, 10, 7, style))
-                        .map_err(de)?;
+                    chart.draw_series(DashedLineSeries::new(pts, 10, 7, style)).map_err(de)?;
                 }
             }
             if self.has_legend() {
                 let (lx0, lx1, ly0, ly1) = (xr.0.log10(), xr.1.log10(), yr.0.log10(), yr.1.log10());
                 let pos = legend_corner(self.series.iter().flat_map(|s| s.points()), |(x, y)| {
-                    (
-                        (x.log10() - lx0) / (lx1 - lx0),
-                        (y.log10() - ly0) / (ly1 - ly0),
-                    )
+                    ((x.log10() - lx0) / (lx1 - lx0), (y.log10() - ly0) / (ly1 - ly0))
                 });
                 draw_legend(&mut chart, pos)?;
             }
         } else {
-            let mut chart = builder
-                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-                .map_err(de)?;
+            let mut chart = builder.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(de)?;
             let fx = linear_formatter(xr.0, xr.1);
             let fy = linear_formatter(yr.0, yr.1);
             chart
@@ -976,11 +884,8 @@ impl LineErrorPlan {
         let errors_c = clean_all(errors, values.len(), false)?;
         let vals = || values_c.iter().flat_map(|s| s.points());
         let errs = || errors_c.iter().flat_map(|s| s.points());
-        let (Some((y0, y1)), Some(_)) = (extent(vals().map(|p| p.1)), extent(vals().map(|p| p.0)))
-        else {
-            return Err(PlotError::new(format!(
-                "\"{title}\": no finite value data to plot"
-            )));
+        let (Some((y0, y1)), Some(_)) = (extent(vals().map(|p| p.1)), extent(vals().map(|p| p.0))) else {
+            return Err(PlotError::new(format!("\"{title}\": no finite value data to plot")));
         };
         let (x0, x1) = extent(vals().chain(errs()).map(|p| p.0)).expect("values are non-empty");
         let errors_empty = errs().next().is_none();
@@ -1089,16 +994,11 @@ impl Plot for LineErrorPlan {
             let (w, h) = bottom.plotting_area().dim_in_pixel();
             let (bx, by) = bottom.plotting_area().get_base_pixel();
             let grey = BLACK.mix(0.6);
-            let style = font(DESC_PX)
-                .color(&grey)
-                .pos(Pos::new(HPos::Center, VPos::Center));
+            let style = font(DESC_PX).color(&grey).pos(Pos::new(HPos::Center, VPos::Center));
             lower
                 .draw(&Text::new(
                     "(no finite error data)",
-                    (
-                        bx - lower.get_base_pixel().0 + w as i32 / 2,
-                        by - lower.get_base_pixel().1 + h as i32 / 2,
-                    ),
+                    (bx - lower.get_base_pixel().0 + w as i32 / 2, by - lower.get_base_pixel().1 + h as i32 / 2),
                     style,
                 ))
                 .map_err(de)?;
@@ -1144,11 +1044,7 @@ impl MapFrame {
         } else {
             // One marker per point over the bounding box area (or length).
             let n = pts.len().max(1) as f64;
-            let auto = if sx > 0.0 && sy > 0.0 {
-                (sx * sy / n).sqrt()
-            } else {
-                sx.max(sy) / n
-            };
+            let auto = if sx > 0.0 && sy > 0.0 { (sx * sy / n).sqrt() } else { sx.max(sy) / n };
             if auto > 0.0 { auto } else { 1.0 }
         };
         // Aspect of the padded window decides the plot-area shape.
@@ -1163,12 +1059,7 @@ impl MapFrame {
         let (pw, ph) = (pw.max(MAP_MIN_PLOT), ph.max(MAP_MIN_PLOT * 0.8));
         let w = MAP_MARGIN + Y_LABEL_AREA + pw.round() as u32 + MAP_MARGIN + side_w;
         let h = TITLE_H + MAP_MARGIN + ph.round() as u32 + X_LABEL_AREA + MAP_MARGIN;
-        Self {
-            size: (w, h),
-            side_w,
-            half: 0.5 * marker,
-            bbox: (x0, x1, y0, y1),
-        }
+        Self { size: (w, h), side_w, half: 0.5 * marker, bbox: (x0, x1, y0, y1) }
     }
 
     /// Splits the area below the title into the map part and the side panel.
@@ -1244,17 +1135,13 @@ fn draw_squares<DB: DrawingBackend>(
     let side_px = 2.0 * half * px_per_unit;
     if side_px >= 2.0 {
         chart
-            .draw_series(items.map(|((x, y), c)| {
-                Rectangle::new([(x - half, y - half), (x + half, y + half)], c.filled())
-            }))
+            .draw_series(
+                items.map(|((x, y), c)| Rectangle::new([(x - half, y - half), (x + half, y + half)], c.filled())),
+            )
             .map_err(de)?;
     } else {
         chart
-            .draw_series(
-                items.map(|(p, c)| {
-                    EmptyElement::at(p) + Rectangle::new([(-1, -1), (0, 0)], c.filled())
-                }),
-            )
+            .draw_series(items.map(|(p, c)| EmptyElement::at(p) + Rectangle::new([(-1, -1), (0, 0)], c.filled())))
             .map_err(de)?;
     }
     Ok(())
@@ -1282,11 +1169,7 @@ impl ScatterPlan {
         opts: &MapOptions,
     ) -> Result<Self, PlotError> {
         if points.len() != values.len() {
-            return Err(PlotError::new(format!(
-                "\"{title}\": {} points but {} values",
-                points.len(),
-                values.len()
-            )));
+            return Err(PlotError::new(format!("\"{title}\": {} points but {} values", points.len(), values.len())));
         }
         let (pts, vals): (Vec<(f64, f64)>, Vec<f64>) = points
             .iter()
@@ -1295,16 +1178,12 @@ impl ScatterPlan {
             .map(|(p, v)| ((p[0], p[1]), *v))
             .unzip();
         let Some((vmin, vmax)) = extent(vals.iter().copied()) else {
-            return Err(PlotError::new(format!(
-                "\"{title}\": no finite points to plot"
-            )));
+            return Err(PlotError::new(format!("\"{title}\": no finite points to plot")));
         };
         let (lo, hi) = match opts.range {
             Some((lo, hi)) => {
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(PlotError::new(format!(
-                        "\"{title}\": invalid colour range ({lo}, {hi})"
-                    )));
+                    return Err(PlotError::new(format!("\"{title}\": invalid colour range ({lo}, {hi})")));
                 }
                 (lo, hi)
             }
@@ -1313,11 +1192,7 @@ impl ScatterPlan {
                     ColourMap::Viridis => (vmin, vmax),
                     ColourMap::Diverging => (vmin.min(0.0), vmax.max(0.0)),
                 };
-                if hi - lo > 1e-12 * lo.abs().max(hi.abs()) && hi > lo {
-                    (lo, hi)
-                } else {
-                    padded(lo, hi, 0.0)
-                }
+                if hi - lo > 1e-12 * lo.abs().max(hi.abs()) && hi > lo { (lo, hi) } else { padded(lo, hi, 0.0) }
             }
         };
         let frame = MapFrame::new(&pts, opts.marker_size, COLOURBAR_W);
@@ -1328,11 +1203,7 @@ impl ScatterPlan {
             y_label: opts.y_label.to_string(),
             pts,
             vals,
-            scale: ColourScale {
-                map: opts.colour_map,
-                lo,
-                hi,
-            },
+            scale: ColourScale { map: opts.colour_map, lo, hi },
             frame,
         })
     }
@@ -1352,10 +1223,7 @@ impl Plot for ScatterPlan {
         draw_squares(
             &mut chart,
             self.frame.half,
-            self.pts
-                .iter()
-                .zip(&self.vals)
-                .map(|(p, v)| (*p, scale.colour(*v))),
+            self.pts.iter().zip(&self.vals).map(|(p, v)| (*p, scale.colour(*v))),
         )?;
 
         // Colour bar, aligned with the plotting area.
@@ -1372,11 +1240,7 @@ fn nice_ticks(lo: f64, hi: f64, max_n: usize) -> Vec<f64> {
     }
     let raw = span / max_n.max(1) as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * mag);
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
     let first = (lo / step - 1e-9).ceil() as i64;
     let last = (hi / step + 1e-9).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
@@ -1400,41 +1264,24 @@ fn draw_colour_bar<DB: DrawingBackend>(
     let rows = bot - top;
     for r in 0..rows {
         let v = hi - (r as f64 + 0.5) / rows as f64 * (hi - lo);
-        side.draw(&Rectangle::new(
-            [(x0, top + r), (x1, top + r + 1)],
-            scale.colour(v).filled(),
-        ))
-        .map_err(de)?;
+        side.draw(&Rectangle::new([(x0, top + r), (x1, top + r + 1)], scale.colour(v).filled())).map_err(de)?;
     }
-    side.draw(&Rectangle::new(
-        [(x0, top), (x1, bot)],
-        ShapeStyle::from(BLACK).stroke_width(1),
-    ))
-    .map_err(de)?;
+    side.draw(&Rectangle::new([(x0, top), (x1, bot)], ShapeStyle::from(BLACK).stroke_width(1))).map_err(de)?;
     let fmt = linear_formatter(lo, hi);
     let tick_style = font(TICK_PX).pos(Pos::new(HPos::Left, VPos::Center));
     let mut max_w = 0u32;
     for t in nice_ticks(lo, hi, 8) {
         let y = top + ((hi - t) / (hi - lo) * (rows - 1) as f64).round() as i32;
-        side.draw(&PathElement::new(vec![(x1, y), (x1 + 6, y)], BLACK))
-            .map_err(de)?;
+        side.draw(&PathElement::new(vec![(x1, y), (x1 + 6, y)], BLACK)).map_err(de)?;
         let text = fmt(&t);
         if let Ok((w, _)) = side.estimate_text_size(&text, &tick_style) {
             max_w = max_w.max(w);
         }
-        side.draw(&Text::new(text, (x1 + 10, y), tick_style.clone()))
-            .map_err(de)?;
+        side.draw(&Text::new(text, (x1 + 10, y), tick_style.clone())).map_err(de)?;
     }
     let desc_x = (x1 + 10 + max_w as i32 + 14).min(sw as i32 - 26);
-    let desc = font(DESC_PX)
-        .transform(FontTransform::Rotate270)
-        .pos(Pos::new(HPos::Center, VPos::Top));
-    side.draw(&Text::new(
-        label.to_string(),
-        (desc_x, (top + bot) / 2),
-        desc,
-    ))
-    .map_err(de)?;
+    let desc = font(DESC_PX).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
+    side.draw(&Text::new(label.to_string(), (desc_x, (top + bot) / 2), desc)).map_err(de)?;
     Ok(())
 }
 
@@ -1458,11 +1305,7 @@ impl CategoryPlan {
         opts: &MapOptions,
     ) -> Result<Self, PlotError> {
         if points.len() != classes.len() {
-            return Err(PlotError::new(format!(
-                "\"{title}\": {} points but {} classes",
-                points.len(),
-                classes.len()
-            )));
+            return Err(PlotError::new(format!("\"{title}\": {} points but {} classes", points.len(), classes.len())));
         }
         let mut pts: Vec<((f64, f64), u8)> = points
             .iter()
@@ -1471,9 +1314,7 @@ impl CategoryPlan {
             .map(|(p, c)| ((p[0], p[1]), *c))
             .collect();
         if pts.is_empty() {
-            return Err(PlotError::new(format!(
-                "\"{title}\": no finite points to plot"
-            )));
+            return Err(PlotError::new(format!("\"{title}\": no finite points to plot")));
         }
         pts.sort_by_key(|(_, c)| *c);
         let mut counts = [0usize; 256];
@@ -1483,19 +1324,12 @@ impl CategoryPlan {
         let legend = (0..256usize)
             .filter(|&c| c < class_names.len() || counts[c] > 0)
             .map(|c| {
-                let name = class_names
-                    .get(c)
-                    .map(|s| s.to_string())
-                    .unwrap_or_else(|| format!("class {c}"));
+                let name = class_names.get(c).map(|s| s.to_string()).unwrap_or_else(|| format!("class {c}"));
                 (c as u8, name, counts[c])
             })
             .collect::<Vec<_>>();
         // Side panel wide enough for the longest "name (count)".
-        let longest = legend
-            .iter()
-            .map(|(_, n, k)| n.chars().count() + k.to_string().len() + 3)
-            .max()
-            .unwrap_or(8);
+        let longest = legend.iter().map(|(_, n, k)| n.chars().count() + k.to_string().len() + 3).max().unwrap_or(8);
         let side_w = (60 + (longest as f64 * LEGEND_PX * 0.62) as u32).clamp(150, 420);
         let only: Vec<(f64, f64)> = pts.iter().map(|(p, _)| *p).collect();
         let frame = MapFrame::new(&only, opts.marker_size, side_w);
@@ -1520,11 +1354,7 @@ impl Plot for CategoryPlan {
         let (left, side) = self.frame.split(&area);
         let mut chart = self.frame.build(&left)?;
         configure_map_mesh(&mut chart, &self.x_label, &self.y_label)?;
-        draw_squares(
-            &mut chart,
-            self.frame.half,
-            self.pts.iter().map(|(p, c)| (*p, category_colour(*c))),
-        )?;
+        draw_squares(&mut chart, self.frame.half, self.pts.iter().map(|(p, c)| (*p, category_colour(*c))))?;
 
         // Legend in the side panel, top-aligned with the plotting area.
         let row = (LEGEND_PX * 1.7) as i32;
@@ -1533,28 +1363,14 @@ impl Plot for CategoryPlan {
         let box_style = ShapeStyle::from(BLACK.mix(0.7)).stroke_width(1);
         let rows = self.legend.len() as i32;
         let (sw, _) = side.dim_in_pixel();
-        side.draw(&Rectangle::new(
-            [(x0 - 8, y0 - 8), (sw as i32 - 6, y0 + rows * row + 2)],
-            box_style,
-        ))
-        .map_err(de)?;
+        side.draw(&Rectangle::new([(x0 - 8, y0 - 8), (sw as i32 - 6, y0 + rows * row + 2)], box_style)).map_err(de)?;
         for (i, (c, name, count)) in self.legend.iter().enumerate() {
             let y = y0 + i as i32 * row;
             let s = (LEGEND_PX * 1.1) as i32;
-            side.draw(&Rectangle::new(
-                [(x0, y), (x0 + s, y + s)],
-                category_colour(*c).filled(),
-            ))
-            .map_err(de)?;
-            side.draw(&Rectangle::new([(x0, y), (x0 + s, y + s)], box_style))
-                .map_err(de)?;
+            side.draw(&Rectangle::new([(x0, y), (x0 + s, y + s)], category_colour(*c).filled())).map_err(de)?;
+            side.draw(&Rectangle::new([(x0, y), (x0 + s, y + s)], box_style)).map_err(de)?;
             let style = font(LEGEND_PX).pos(Pos::new(HPos::Left, VPos::Center));
-            side.draw(&Text::new(
-                format!("{name} ({count})"),
-                (x0 + s + 10, y + s / 2),
-                style,
-            ))
-            .map_err(de)?;
+            side.draw(&Text::new(format!("{name} ({count})"), (x0 + s + 10, y + s / 2), style)).map_err(de)?;
         }
         Ok(())
     }
@@ -1571,10 +1387,7 @@ mod tests {
 
     /// Distinct colours in an RGB buffer (sampled).
     fn colours(buf: &[u8]) -> HashSet<(u8, u8, u8)> {
-        buf.chunks_exact(3)
-            .step_by(7)
-            .map(|p| (p[0], p[1], p[2]))
-            .collect()
+        buf.chunks_exact(3).step_by(7).map(|p| (p[0], p[1], p[2])).collect()
     }
 
     fn has_colour_near(buf: &[u8], c: RGBColor, tol: i32) -> bool {
@@ -1587,9 +1400,7 @@ mod tests {
 
     /// Number of dark (text/axis) pixels.
     fn dark_pixels(buf: &[u8]) -> usize {
-        buf.chunks_exact(3)
-            .filter(|p| p[0] < 80 && p[1] < 80 && p[2] < 80)
-            .count()
+        buf.chunks_exact(3).filter(|p| p[0] < 80 && p[1] < 80 && p[2] < 80).count()
     }
 
     /// Dark pixels in the title band: proves that text was rasterised.
@@ -1643,15 +1454,7 @@ mod tests {
         let e: Vec<f64> = a.iter().zip(&b).map(|(a, b)| a - b).collect();
         let v = [Series::line("SPH", &x, &a), Series::points("FEM", &x, &b)];
         let er = [Series::line("SPH − FEM", &x, &e)];
-        let plan = LineErrorPlan::new(
-            "σ1 along y = 0",
-            "x (mm)",
-            "σ1 (MPa)",
-            &v,
-            "error (MPa)",
-            &er,
-        )
-        .unwrap();
+        let plan = LineErrorPlan::new("σ1 along y = 0", "x (mm)", "σ1 (MPa)", &v, "error (MPa)", &er).unwrap();
         let (buf, _) = render_to_buffer(&plan).unwrap();
         assert!(has_colour_near(&buf, PALETTE[0], 0));
         assert!(has_colour_near(&buf, PALETTE[1], 0));
@@ -1681,10 +1484,7 @@ mod tests {
             let plan = ScatterPlan::new("σ1", &pts, &vals, "σ1 (MPa)", &opts).unwrap();
             let (buf, (w, _)) = render_to_buffer(&plan).unwrap();
             assert!(title_ink(&buf, w) > 20, "title text drawn");
-            assert!(
-                colours(&buf).len() > 50,
-                "many colours in a colour map plot"
-            );
+            assert!(colours(&buf).len() > 50, "many colours in a colour map plot");
             let ends = match map {
                 ColourMap::Viridis => [VIRIDIS[0], VIRIDIS[10]],
                 ColourMap::Diverging => [DIVERGING[0], DIVERGING[10]],
@@ -1696,10 +1496,7 @@ mod tests {
         }
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("sub/dir/map.png");
-        let opts = MapOptions {
-            range: Some((-10.0, 10.0)),
-            ..Default::default()
-        };
+        let opts = MapOptions { range: Some((-10.0, 10.0)), ..Default::default() };
         scatter_map(&p, "σ1", &pts, &vals, "σ1 (MPa)", &opts).unwrap();
         check_png(&p);
     }
@@ -1740,18 +1537,8 @@ mod tests {
                 }
             })
             .collect();
-        let opts = MapOptions {
-            marker_size: 1.0 / 16.0,
-            ..Default::default()
-        };
-        let plan = CategoryPlan::new(
-            "modes",
-            &pts,
-            &classes,
-            &["intact", "tensile", "shear"],
-            &opts,
-        )
-        .unwrap();
+        let opts = MapOptions { marker_size: 1.0 / 16.0, ..Default::default() };
+        let plan = CategoryPlan::new("modes", &pts, &classes, &["intact", "tensile", "shear"], &opts).unwrap();
         let (buf, _) = render_to_buffer(&plan).unwrap();
         for c in 0..3 {
             assert!(has_colour_near(&buf, category_colour(c), 0), "class {c}");
@@ -1765,15 +1552,7 @@ mod tests {
         assert!(plan.legend.iter().any(|l| l.1 == "class 5"));
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("cat.png");
-        category_map(
-            &p,
-            "modes",
-            &pts,
-            &classes,
-            &["intact", "tensile", "shear"],
-            &opts,
-        )
-        .unwrap();
+        category_map(&p, "modes", &pts, &classes, &["intact", "tensile", "shear"], &opts).unwrap();
         check_png(&p);
     }
 
@@ -1782,10 +1561,7 @@ mod tests {
         let dx = [0.1, 0.05, 0.025, 0.0125];
         let e1: Vec<f64> = dx.iter().map(|x| 3.0 * x * x).collect();
         let e2: Vec<f64> = dx.iter().map(|x| 0.5 * x).collect();
-        let s = [
-            Series::line_points("SPH", &dx, &e1),
-            Series::points("other", &dx, &e2),
-        ];
+        let s = [Series::line_points("SPH", &dx, &e1), Series::points("other", &dx, &e2)];
         let plan = XyPlan::new("conv", "dx (mm)", "L2 error", &s, true, true).unwrap();
         assert_eq!(plan.label(0), "SPH, order 2.00");
         assert_eq!(plan.label(1), "other, order 1.00");
@@ -1814,40 +1590,15 @@ mod tests {
         loglog(&p, "nan", "x", "y", &s, true).unwrap();
         line_with_error(&p, "nan", "x", "y", &s, "e", &s).unwrap();
         let nan_only = [f64::NAN; 5];
-        line_with_error(
-            &p,
-            "nan",
-            "x",
-            "y",
-            &s,
-            "e",
-            &[Series::line("e", &x, &nan_only)],
-        )
-        .unwrap();
+        line_with_error(&p, "nan", "x", "y", &s, "e", &[Series::line("e", &x, &nan_only)]).unwrap();
         let pts = [[0.0, 0.0], [f64::NAN, 1.0], [1.0, 1.0], [2.0, 0.5]];
         let vals = [1.0, 2.0, f64::NAN, 3.0];
         scatter_map(&p, "m", &pts, &vals, "v", &MapOptions::default()).unwrap();
-        category_map(
-            &p,
-            "c",
-            &pts,
-            &[0, 1, 2, 1],
-            &["a", "b", "c"],
-            &MapOptions::default(),
-        )
-        .unwrap();
+        category_map(&p, "c", &pts, &[0, 1, 2, 1], &["a", "b", "c"], &MapOptions::default()).unwrap();
         // A single point and constant values.
         scatter_map(&p, "m", &pts[..1], &vals[..1], "v", &MapOptions::default()).unwrap();
         xy_lines(&p, "one", "x", "y", &[Series::points("p", &[1.0], &[1.0])]).unwrap();
-        loglog(
-            &p,
-            "one",
-            "x",
-            "y",
-            &[Series::points("p", &[1.0], &[1.0])],
-            true,
-        )
-        .unwrap();
+        loglog(&p, "one", "x", "y", &[Series::points("p", &[1.0], &[1.0])], true).unwrap();
     }
 
     #[test]
@@ -1858,38 +1609,15 @@ mod tests {
         let x = [1.0, 2.0, 3.0];
         assert!(xy_lines(&p, "t", "x", "y", &[]).is_err());
         assert!(xy_lines(&p, "t", "x", "y", &[Series::line("a", &x, &nan)]).is_err());
-        assert!(
-            loglog(
-                &p,
-                "t",
-                "x",
-                "y",
-                &[Series::line("a", &x, &[-1.0, 0.0, -2.0])],
-                true
-            )
-            .is_err()
-        );
+        assert!(loglog(&p, "t", "x", "y", &[Series::line("a", &x, &[-1.0, 0.0, -2.0])], true).is_err());
         assert!(line_with_error(&p, "t", "x", "y", &[], "e", &[]).is_err());
         assert!(scatter_map(&p, "t", &[], &[], "v", &MapOptions::default()).is_err());
-        assert!(
-            scatter_map(
-                &p,
-                "t",
-                &[[0.0, 0.0]],
-                &[f64::NAN],
-                "v",
-                &MapOptions::default()
-            )
-            .is_err()
-        );
+        assert!(scatter_map(&p, "t", &[[0.0, 0.0]], &[f64::NAN], "v", &MapOptions::default()).is_err());
         assert!(category_map(&p, "t", &[], &[], &[], &MapOptions::default()).is_err());
         // Length mismatches and bad ranges are errors too, never panics.
         assert!(xy_lines(&p, "t", "x", "y", &[Series::line("a", &x, &x[..2])]).is_err());
         assert!(scatter_map(&p, "t", &[[0.0, 0.0]], &[], "v", &MapOptions::default()).is_err());
-        let bad = MapOptions {
-            range: Some((1.0, 1.0)),
-            ..Default::default()
-        };
+        let bad = MapOptions { range: Some((1.0, 1.0)), ..Default::default() };
         assert!(scatter_map(&p, "t", &[[0.0, 0.0]], &[1.0], "v", &bad).is_err());
         assert!(!p.exists(), "no file written on error");
         let err = xy_lines(&p, "t", "x", "y", &[]).unwrap_err();
@@ -1898,14 +1626,8 @@ mod tests {
 
     #[test]
     fn ticks() {
-        assert_eq!(
-            nice_ticks(0.0, 1.0, 5),
-            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
-        );
-        assert_eq!(
-            nice_ticks(-27.0, 22.0, 8),
-            vec![-20.0, -10.0, 0.0, 10.0, 20.0]
-        );
+        assert_eq!(nice_ticks(0.0, 1.0, 5), vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]);
+        assert_eq!(nice_ticks(-27.0, 22.0, 8), vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
         // Log axis over 1.2 decades on 860 px: 1, 2, 3, 5 per decade,
         // including the partial decade at the low end.
         let (major, minor) = log_ticks((0.004, 0.09), 860.0, 60.0);
@@ -1954,10 +1676,7 @@ mod tests {
             "σ1 (MPa)",
             &[Series::line("SPH", &x, &a), Series::points("FEM", &x, &b)],
             "σ1 error (MPa)",
-            &[
-                Series::line("SPH − FEM", &x, &e),
-                Series::line("half", &x, &rel),
-            ],
+            &[Series::line("SPH − FEM", &x, &e), Series::line("half", &x, &rel)],
         )
         .unwrap();
         // Particles of a 2:1 block with a hole, dx = 0.02.
@@ -1982,28 +1701,9 @@ mod tests {
             marker_size: dx,
             ..Default::default()
         };
-        scatter_map(
-            &dir.join("scatter_diverging.png"),
-            "σ1 at SPH particles",
-            &pts,
-            &vals,
-            "σ1 (MPa)",
-            &opts,
-        )
-        .unwrap();
-        let opts_v = MapOptions {
-            colour_map: ColourMap::Viridis,
-            ..opts
-        };
-        scatter_map(
-            &dir.join("scatter_viridis.png"),
-            "σ1 at SPH particles",
-            &pts,
-            &vals,
-            "σ1 (MPa)",
-            &opts_v,
-        )
-        .unwrap();
+        scatter_map(&dir.join("scatter_diverging.png"), "σ1 at SPH particles", &pts, &vals, "σ1 (MPa)", &opts).unwrap();
+        let opts_v = MapOptions { colour_map: ColourMap::Viridis, ..opts };
+        scatter_map(&dir.join("scatter_viridis.png"), "σ1 at SPH particles", &pts, &vals, "σ1 (MPa)", &opts_v).unwrap();
         // Tall domain, automatic marker size.
         let tall: Vec<[f64; 2]> = pts.iter().map(|p| [p[1], p[0]]).collect();
         scatter_map(
@@ -2012,11 +1712,7 @@ mod tests {
             &tall,
             &vals,
             "σ1 (MPa)",
-            &MapOptions {
-                colour_map: ColourMap::Viridis,
-                marker_size: 0.0,
-                ..opts
-            },
+            &MapOptions { colour_map: ColourMap::Viridis, marker_size: 0.0, ..opts },
         )
         .unwrap();
         let classes: Vec<u8> = vals
@@ -2031,15 +1727,8 @@ mod tests {
                 }
             })
             .collect();
-        category_map(
-            &dir.join("category.png"),
-            "failure mode",
-            &pts,
-            &classes,
-            &["intact", "tensile", "shear"],
-            &opts,
-        )
-        .unwrap();
+        category_map(&dir.join("category.png"), "failure mode", &pts, &classes, &["intact", "tensile", "shear"], &opts)
+            .unwrap();
         let dxs = [0.08, 0.04, 0.02, 0.01, 0.005];
         let e1: Vec<f64> = dxs.iter().map(|d: &f64| 2.0 * d.powf(1.8)).collect();
         let e2: Vec<f64> = dxs.iter().map(|d: &f64| 0.3 * d.powf(1.1)).collect();
@@ -2048,10 +1737,7 @@ mod tests {
             "convergence of σ1",
             "dx (mm)",
             "relative L2 error",
-            &[
-                Series::line_points("SPH", &dxs, &e1),
-                Series::line_points("SPH (no correction)", &dxs, &e2),
-            ],
+            &[Series::line_points("SPH", &dxs, &e1), Series::line_points("SPH (no correction)", &dxs, &e2)],
             true,
         )
         .unwrap();
@@ -2072,11 +1758,7 @@ mod tests {
             "no error data",
             "x (m)",
             "σ1 (Pa)",
-            &[Series::line_points(
-                "SPH",
-                &x,
-                &a.iter().map(|v| v * 1e6).collect::<Vec<_>>(),
-            )],
+            &[Series::line_points("SPH", &x, &a.iter().map(|v| v * 1e6).collect::<Vec<_>>())],
             "error (Pa)",
             &[],
         )
@@ -2088,30 +1770,18 @@ mod tests {
             &pts,
             &pa,
             "σ1 (Pa)",
-            &MapOptions {
-                range: Some((-2e7, 2e7)),
-                ..opts
-            },
+            &MapOptions { range: Some((-2e7, 2e7)), ..opts },
         )
         .unwrap();
         let n: Vec<f64> = (0..40).map(|i| (i * 25) as f64).collect();
-        let pr: Vec<f64> = n
-            .iter()
-            .map(|n| 10.0 + 5.0 * (1.0 - (-n / 300.0).exp()))
-            .collect();
-        let pr2: Vec<f64> = n
-            .iter()
-            .map(|n| 9.0 + 6.5 * (1.0 - (-n / 200.0).exp()))
-            .collect();
+        let pr: Vec<f64> = n.iter().map(|n| 10.0 + 5.0 * (1.0 - (-n / 300.0).exp())).collect();
+        let pr2: Vec<f64> = n.iter().map(|n| 9.0 + 6.5 * (1.0 - (-n / 200.0).exp())).collect();
         xy_lines(
             &dir.join("xy_lines.png"),
             "pressure against failed particles",
             "failed particles",
             "pressure (MPa)",
-            &[
-                Series::line("dx = 0.02 mm", &n, &pr),
-                Series::line_points("dx = 0.01 mm", &n, &pr2),
-            ],
+            &[Series::line("dx = 0.02 mm", &n, &pr), Series::line_points("dx = 0.01 mm", &n, &pr2)],
         )
         .unwrap();
     }

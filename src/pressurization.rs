@@ -174,7 +174,11 @@ impl Fracturing {
     /// After one step of a paper-steps run: the failures at the current state, and
     /// whether the lining has failed through (recorded once, with the water pressure).
     pub fn fail_and_record(&mut self, sim: &mut Simulation, stage: &str) {
-        if self.fail(sim, stage) > 0 && self.result.failure_pressure.is_none() && self.result.failed_through_before_pressurization.is_none() && failed_through(sim, &lining(sim)) {
+        if self.fail(sim, stage) > 0
+            && self.result.failure_pressure.is_none()
+            && self.result.failed_through_before_pressurization.is_none()
+            && failed_through(sim, &lining(sim))
+        {
             if self.pressure > 0.0 {
                 self.result.failure_pressure = Some(self.pressure);
             } else {
@@ -214,7 +218,8 @@ impl Fracturing {
             let loose: Vec<usize> = (0..p.len())
                 .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
                 .filter(|&i| {
-                    let intact = lattice_neighbours(sim, i, true).filter(|&j| p.phase[j] == Phase::Solid && !gone[j]).count();
+                    let intact =
+                        lattice_neighbours(sim, i, true).filter(|&j| p.phase[j] == Phase::Solid && !gone[j]).count();
                     intact <= 2 && lattice_neighbours(sim, i, true).any(|j| gone[j])
                 })
                 .collect();
@@ -304,7 +309,8 @@ impl Fracturing {
             if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
                 return Ok(false);
             }
-            let summary = sim.relax(stage_index, &format!("{stage} round {round}"), Relaxation::AfterFailure, observer)?;
+            let summary =
+                sim.relax(stage_index, &format!("{stage} round {round}"), Relaxation::AfterFailure, observer)?;
             summaries.push(summary);
         }
         Ok(false)

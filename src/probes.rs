@@ -289,7 +289,9 @@ pub fn generate_for(scene: &Scene) -> Result<Vec<Probe>, String> {
             offsets[0] = -t + f;
             offsets[6] = -f;
             offsets.extend([1e-3, 0.1, 0.2, 0.4, 0.6, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0]);
-            for (zone, psi) in [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)] {
+            for (zone, psi) in
+                [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)]
+            {
                 let set = format!("across-{zone}");
                 b.line(
                     &set,
@@ -298,12 +300,18 @@ pub fn generate_for(scene: &Scene) -> Result<Vec<Probe>, String> {
                 );
             }
             let psis: Vec<f64> = (-35..=36).map(|k| 5.0 * k as f64).collect();
-            b.line("lining-mid", "psi (deg) about the springline centre", psis.iter().map(|&p| (p, across(p, -0.5 * t))));
+            b.line(
+                "lining-mid",
+                "psi (deg) about the springline centre",
+                psis.iter().map(|&p| (p, across(p, -0.5 * t))),
+            );
             let psis10: Vec<f64> = (-17..=18).map(|k| 10.0 * k as f64).collect();
             b.line("rock-arc-1m", "psi (deg), 1 m outside the excavation", psis10.iter().map(|&p| (p, across(p, 1.0))));
             b.line("rock-arc-3m", "psi (deg), 3 m outside the excavation", psis10.iter().map(|&p| (p, across(p, 3.0))));
             b.grid(15.0, 1.5);
-            for (zone, psi) in [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)] {
+            for (zone, psi) in
+                [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)]
+            {
                 b.named(&format!("{zone}-inner"), across(psi, -t + f));
                 b.named(&format!("{zone}-outer"), across(psi, -f));
             }
@@ -318,10 +326,7 @@ pub fn generate_for(scene: &Scene) -> Result<Vec<Probe>, String> {
             radii[0] = ra + f;
             radii[6] = rb - f;
             radii.extend(
-                [1e-3, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.75]
-                    .iter()
-                    .map(|d| rb + d)
-                    .filter(|&r| r < half - 0.2),
+                [1e-3, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.75].iter().map(|d| rb + d).filter(|&r| r < half - 0.2),
             );
             for th in [0.0, 45.0, 90.0] {
                 b.line(&format!("radial-{th:.0}"), "r (m)", radii.iter().map(|&r| (r, polar(r, th))));
@@ -405,7 +410,8 @@ pub fn write_csv(path: &Path, probes: &[Probe]) -> Result<(), String> {
 /// Reads a probe CSV written by [`write_csv`].
 pub fn read_csv(path: &Path) -> Result<Vec<Probe>, String> {
     let mut r = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let header: Vec<String> = r.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
+    let header: Vec<String> =
+        r.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
     let want = ["id", "x", "y", "set", "kind", "region", "s", "s_label"];
     if header != want {
         return Err(format!("{}: the header must be {}, got {}", path.display(), want.join(","), header.join(",")));
@@ -414,10 +420,13 @@ pub fn read_csv(path: &Path) -> Result<Vec<Probe>, String> {
     for (k, rec) in r.records().enumerate() {
         let rec = rec.map_err(|e| format!("{} record {}: {e}", path.display(), k + 1))?;
         let num = |i: usize| -> Result<f64, String> {
-            rec[i].trim().parse::<f64>().map_err(|_| format!("{} record {}: {} = '{}' is not a number", path.display(), k + 1, want[i], &rec[i]))
+            rec[i].trim().parse::<f64>().map_err(|_| {
+                format!("{} record {}: {} = '{}' is not a number", path.display(), k + 1, want[i], &rec[i])
+            })
         };
-        let kind = ProbeKind::parse(rec[4].trim())
-            .ok_or_else(|| format!("{} record {}: kind = '{}' is not regular, singular or named", path.display(), k + 1, &rec[4]))?;
+        let kind = ProbeKind::parse(rec[4].trim()).ok_or_else(|| {
+            format!("{} record {}: kind = '{}' is not regular, singular or named", path.display(), k + 1, &rec[4])
+        })?;
         out.push(Probe {
             id: rec[0].to_string(),
             x: num(1)?,
@@ -463,11 +472,22 @@ mod tests {
             let generated = generate(case).unwrap();
             let file = read_csv(&reference_path(case)).unwrap_or_else(|e| panic!("{e}; regenerate with --ignored"));
             // coordinates to 1e-12 m (libm's sin/cos may differ in the last bit between platforms)
-            assert_eq!(file.len(), generated.len(), "{case}: probe count differs from probes::generate; regenerate the file");
+            assert_eq!(
+                file.len(),
+                generated.len(),
+                "{case}: probe count differs from probes::generate; regenerate the file"
+            );
             for (f, g) in file.iter().zip(&generated) {
-                let same = f.id == g.id && f.set == g.set && f.kind == g.kind && f.region == g.region && f.s_label == g.s_label;
+                let same = f.id == g.id
+                    && f.set == g.set
+                    && f.kind == g.kind
+                    && f.region == g.region
+                    && f.s_label == g.s_label;
                 let close = (f.x - g.x).abs() < 1e-12 && (f.y - g.y).abs() < 1e-12 && (f.s - g.s).abs() < 1e-12;
-                assert!(same && close, "{case}: {f:?} differs from the generator's {g:?}; regenerate reference/probes/{case}.csv");
+                assert!(
+                    same && close,
+                    "{case}: {f:?} differs from the generator's {g:?}; regenerate reference/probes/{case}.csv"
+                );
             }
         }
     }
@@ -488,7 +508,18 @@ mod tests {
             ("crack-block", &["ahead-of-tip", "through-tip", "along-crack", "centre-line", "tip-arc", "grid", "named"]),
             (
                 "lined-tunnel",
-                &["across-vault", "across-haunch", "across-arch-foot", "across-wall", "across-invert", "lining-mid", "rock-arc-1m", "rock-arc-3m", "grid", "named"],
+                &[
+                    "across-vault",
+                    "across-haunch",
+                    "across-arch-foot",
+                    "across-wall",
+                    "across-invert",
+                    "lining-mid",
+                    "rock-arc-1m",
+                    "rock-arc-3m",
+                    "grid",
+                    "named",
+                ],
             ),
             ("lined-circular", &["radial-0", "radial-45", "radial-90", "lining-mid", "rock-arc", "grid", "named"]),
             ("kirsch", &["radial-0", "radial-45", "radial-90", "hole-edge", "rock-arc", "grid", "named"]),

@@ -75,7 +75,15 @@ pub struct FractureSpec {
 
 impl Default for FractureSpec {
     fn default() -> Self {
-        Self { pressure_step: 0.05e6, pressure_start: 0.0, pressure_max: 10.0e6, water_search_radius: 0.0, seed: 1, max_failed: 0, max_rounds: 200 }
+        Self {
+            pressure_step: 0.05e6,
+            pressure_start: 0.0,
+            pressure_max: 10.0e6,
+            water_search_radius: 0.0,
+            seed: 1,
+            max_failed: 0,
+            max_rounds: 200,
+        }
     }
 }
 
@@ -378,7 +386,10 @@ impl SolverSettings {
             return Err("solver.max_steps = 0 must be positive".into());
         }
         if self.mode == Mode::PaperSteps && (self.stage_steps.is_empty() || self.stage_steps.contains(&0)) {
-            return Err(format!("solver.stage_steps = {:?} must be a non-empty list of positive step counts", self.stage_steps));
+            return Err(format!(
+                "solver.stage_steps = {:?} must be a non-empty list of positive step counts",
+                self.stage_steps
+            ));
         }
         if self.mode == Mode::Dynamic && self.duration <= 0.0 {
             return Err(format!("solver.duration = {} must be positive in dynamic mode", self.duration));
@@ -425,9 +436,8 @@ impl Scene {
         for o in overrides {
             apply_override(&mut value, o)?;
         }
-        let scene: Scene = value
-            .try_into()
-            .map_err(|e: toml::de::Error| SceneError(format!("scene: {}", e.message())))?;
+        let scene: Scene =
+            value.try_into().map_err(|e: toml::de::Error| SceneError(format!("scene: {}", e.message())))?;
         scene.validate()?;
         Ok(scene)
     }
@@ -467,7 +477,11 @@ impl Scene {
         }
         match &self.case {
             Some(case) => {
-                if !self.regions.is_empty() || self.boundary.is_some() || !self.cracks.is_empty() || !self.stages.is_empty() {
+                if !self.regions.is_empty()
+                    || self.boundary.is_some()
+                    || !self.cracks.is_empty()
+                    || !self.stages.is_empty()
+                {
                     return Err(e(format!(
                         "case.kind = \"{}\" generates regions, boundary, cracks and stages; remove those tables or the case",
                         case.kind_name()
@@ -480,7 +494,9 @@ impl Scene {
                     return Err(e("regions: a scene without a case needs at least one region".into()));
                 }
                 if self.boundary.is_none() {
-                    return Err(e("boundary: a scene without a case needs [boundary] with left, right, bottom, top".into()));
+                    return Err(e(
+                        "boundary: a scene without a case needs [boundary] with left, right, bottom, top".into()
+                    ));
                 }
             }
         }
@@ -563,9 +579,7 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
             return Ok(());
         }
         let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry
-            .as_table_mut()
-            .ok_or_else(|| SceneError(format!("--set {assignment}: {part} is not a table")))?;
+        cur = entry.as_table_mut().ok_or_else(|| SceneError(format!("--set {assignment}: {part} is not a table")))?;
     }
     Ok(())
 }

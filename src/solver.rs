@@ -21,11 +21,11 @@ use rayon::prelude::*;
 use crate::boundary::GhostState;
 use crate::fracture::{Group, WaterForm};
 use crate::geometry::segments_cross;
-use crate::pressurization::{FractureResult, Fracturing};
 use crate::material::mie_gruneisen_pressure;
 use crate::model::Model;
 use crate::neighbours::{NeighbourList, RebuildPolicy, cell_list};
 use crate::particles::Phase;
+use crate::pressurization::{FractureResult, Fracturing};
 use crate::scene::{Damping, InSitu, Kinematics, Mode, StageSpec};
 use crate::stress::{Stress, deviatoric_stress_rate, stress_power};
 
@@ -273,17 +273,25 @@ impl Simulation {
             modules.push(format!("hourglass control (alpha {})", s.hourglass));
         }
         if model.stages.len() > 1 || model.scene.fracture.is_some() {
-            modules.push("superposed topology changes (the state before a birth, death or failure stays in equilibrium)".into());
+            modules.push(
+                "superposed topology changes (the state before a birth, death or failure stays in equilibrium)".into(),
+            );
         }
         if let Some(f) = &model.scene.fracture {
             modules.push(format!(
                 "brittle failure and water groups (d_t {:.3} m), pressure increments {:.3} MPa to {:.3} MPa, seed {}",
-                f.search_radius(model.lattice.dx), f.pressure_step / 1e6, f.pressure_max / 1e6, f.seed
+                f.search_radius(model.lattice.dx),
+                f.pressure_step / 1e6,
+                f.pressure_max / 1e6,
+                f.seed
             ));
         }
         let ramp = s.in_situ == InSitu::Ramp && model.initial_stress.is_some();
         if model.initial_stress.is_some() {
-            modules.push(if ramp { "in-situ stress by ramp (1000 + 3000 steps)" } else { "in-situ stress as initial state" }.into());
+            modules.push(
+                if ramp { "in-situ stress by ramp (1000 + 3000 steps)" } else { "in-situ stress as initial state" }
+                    .into(),
+            );
         }
         if ramp {
             let p = &mut model.particles;
@@ -370,7 +378,13 @@ impl Simulation {
                 Some(s) if gs.solid => (self.point_states[s].volume, p.density[s]),
                 _ => (dx2, 0.0),
             };
-            self.point_states.push(PointState { solid: gs.solid, velocity: gs.velocity, stress: gs.stress, volume, density });
+            self.point_states.push(PointState {
+                solid: gs.solid,
+                velocity: gs.velocity,
+                stress: gs.stress,
+                volume,
+                density,
+            });
         }
     }
 
@@ -447,7 +461,8 @@ impl Simulation {
         let cracks = &self.model.cracks;
         let hourglass = self.model.scene.solver.hourglass > 0.0;
         let directional = self.model.scene.solver.water_form == WaterForm::Directional;
-        let displacement = |j: usize| [this.points[j][0] - this.stage_points[j][0], this.points[j][1] - this.stage_points[j][1]];
+        let displacement =
+            |j: usize| [this.points[j][0] - this.stage_points[j][0], this.points[j][1] - this.stage_points[j][1]];
         let both: Vec<([[f64; 2]; 2], [[f64; 2]; 2], [[f64; 2]; 2], Stress, f64)> = (0..p.len())
             .into_par_iter()
             .map(|i| {
@@ -566,7 +581,8 @@ impl Simulation {
                 let g = grads[i];
                 let div = g[0][0] + g[1][1];
                 let rho = p.density[i] * (1.0 - dt * div);
-                let tau = p.deviatoric[i].add(deviatoric_stress_rate(&p.deviatoric[i], g, p.shear_modulus[i], spin).scale(dt));
+                let tau = p.deviatoric[i]
+                    .add(deviatoric_stress_rate(&p.deviatoric[i], g, p.shear_modulus[i], spin).scale(dt));
                 let mut e = p.energy[i];
                 if energy {
                     e += dt * stress_power(&p.stress[i], g) / p.density[i];
@@ -626,7 +642,10 @@ impl Simulation {
             }
             let h = hourglass[source].1;
             let sv = g.velocity_sign;
-            [[sv[0] * h[0][0] * reflect[0], sv[0] * h[0][1] * reflect[1]], [sv[1] * h[1][0] * reflect[0], sv[1] * h[1][1] * reflect[1]]]
+            [
+                [sv[0] * h[0][0] * reflect[0], sv[0] * h[0][1] * reflect[1]],
+                [sv[1] * h[1][0] * reflect[0], sv[1] * h[1][1] * reflect[1]],
+            ]
         };
         let results: Vec<([f64; 2], [f64; 2])> = (0..p.len())
             .into_par_iter()
@@ -749,7 +768,8 @@ impl Simulation {
         }
         let p = &self.model.particles;
         let n = p.len();
-        let (points, stage, kp, grad) = (&self.points, &self.stage_points, &self.kernel_points, &self.displacement_gradient);
+        let (points, stage, kp, grad) =
+            (&self.points, &self.stage_points, &self.kernel_points, &self.displacement_gradient);
         (0..n)
             .into_par_iter()
             .map(|i| {
@@ -768,7 +788,10 @@ impl Simulation {
                     }
                     let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
                     let (gi, gj) = (grad[i], grad[j]);
-                    let mean = [[0.5 * (gi[0][0] + gj[0][0]), 0.5 * (gi[0][1] + gj[0][1])], [0.5 * (gi[1][0] + gj[1][0]), 0.5 * (gi[1][1] + gj[1][1])]];
+                    let mean = [
+                        [0.5 * (gi[0][0] + gj[0][0]), 0.5 * (gi[0][1] + gj[0][1])],
+                        [0.5 * (gi[1][0] + gj[1][0]), 0.5 * (gi[1][1] + gj[1][1])],
+                    ];
                     let linear = apply(&mean, r);
                     let uj = [points[j][0] - stage[j][0], points[j][1] - stage[j][1]];
                     let e = [uj[0] - ui[0] - linear[0], uj[1] - ui[1] - linear[1]];
@@ -783,7 +806,10 @@ impl Simulation {
                     }
                 }
                 let s = -alpha / (2.0 * vol_i);
-                ([alpha * direct[0], alpha * direct[1]], [[s * moment[0][0], s * moment[0][1]], [s * moment[1][0], s * moment[1][1]]])
+                (
+                    [alpha * direct[0], alpha * direct[1]],
+                    [[s * moment[0][0], s * moment[0][1]], [s * moment[1][0], s * moment[1][1]]],
+                )
             })
             .collect()
     }
@@ -876,7 +902,8 @@ impl Simulation {
                 continue;
             }
             let du = [dt * p.velocity[i][0], dt * p.velocity[i][1]];
-            work -= du[0] * (self.force[i][0] - self.previous_force[i][0]) + du[1] * (self.force[i][1] - self.previous_force[i][1]);
+            work -= du[0] * (self.force[i][0] - self.previous_force[i][0])
+                + du[1] * (self.force[i][1] - self.previous_force[i][1]);
             inertia += p.mass[i] * (du[0] * du[0] + du[1] * du[1]);
         }
         Ok(if inertia > 0.0 { work / inertia } else { 0.0 })
@@ -894,18 +921,30 @@ impl Simulation {
                 && p.acceleration[i].iter().all(|a| a.is_finite())
                 && p.position[i].iter().all(|a| a.is_finite());
             if !finite {
-                return Some((i, "non-finite stress, acceleration or position".to_string(),
-                    "time step too large (lower solver.cfl) or a material near the incompressible limit".to_string()));
+                return Some((
+                    i,
+                    "non-finite stress, acceleration or position".to_string(),
+                    "time step too large (lower solver.cfl) or a material near the incompressible limit".to_string(),
+                ));
             }
             let u = p.displacement(i);
             if u[0].hypot(u[1]) > limit {
-                return Some((i, format!("displacement {:.3e} m exceeds 10 % of the model size", u[0].hypot(u[1])),
-                    "a load without support (check the boundary conditions) or an unstable time step".to_string()));
+                return Some((
+                    i,
+                    format!("displacement {:.3e} m exceeds 10 % of the model size", u[0].hypot(u[1])),
+                    "a load without support (check the boundary conditions) or an unstable time step".to_string(),
+                ));
             }
             None
         });
         if let Some((i, what, likely_cause)) = bad {
-            return Err(SolverError::BlowUp { step: self.step, particle: i, position: p.position[i], what, likely_cause });
+            return Err(SolverError::BlowUp {
+                step: self.step,
+                particle: i,
+                position: p.position[i],
+                what,
+                likely_cause,
+            });
         }
         let ke = self.kinetic_energy();
         if ke > self.energy_bound {
@@ -921,8 +960,12 @@ impl Simulation {
                 step: self.step,
                 particle: i,
                 position: p.position[i],
-                what: format!("kinetic energy {ke:.3e} J/m exceeds the bound {:.3e} J/m set by the loads", self.energy_bound),
-                likely_cause: "energy growth: solver.cfl too large, or tensile instability (set solver.artificial_stress)".into(),
+                what: format!(
+                    "kinetic energy {ke:.3e} J/m exceeds the bound {:.3e} J/m set by the loads",
+                    self.energy_bound
+                ),
+                likely_cause:
+                    "energy growth: solver.cfl too large, or tensile instability (set solver.artificial_stress)".into(),
             });
         }
         Ok(())
@@ -935,7 +978,10 @@ impl Simulation {
         let s_max = self.largest_stress();
         let strain: f64 = (0..p.len())
             .filter(|&i| p.phase[i] == Phase::Solid)
-            .map(|i| (p.mass[i] / p.density[i]) * s_max * s_max / (2.0 * (p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i])))
+            .map(|i| {
+                (p.mass[i] / p.density[i]) * s_max * s_max
+                    / (2.0 * (p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]))
+            })
             .sum();
         1000.0 * strain + 10.0 * self.kinetic_energy()
     }
@@ -968,7 +1014,8 @@ impl Simulation {
         self.evaluate();
         let p = &mut self.model.particles;
         for i in 0..p.len() {
-            self.carried_force[i] = if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
+            self.carried_force[i] =
+                if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
         }
         p.stress = new_stress;
         self.refresh_points();
@@ -1045,7 +1092,13 @@ impl Simulation {
     }
 
     /// Relaxes the current state to equilibrium as stage `index` (label `name`).
-    pub(crate) fn relax(&mut self, index: usize, name: &str, kind: Relaxation, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
+    pub(crate) fn relax(
+        &mut self,
+        index: usize,
+        name: &str,
+        kind: Relaxation,
+        observer: &mut dyn Observer,
+    ) -> Result<StageSummary, SolverError> {
         let summary = self.run_stage(index, name, kind, observer)?;
         if kind == Relaxation::LoadCase {
             self.load_case_reference = self.stage_force_reference;
@@ -1062,12 +1115,19 @@ impl Simulation {
         Ok(summary)
     }
 
-    fn run_stage(&mut self, index: usize, name: &str, kind: Relaxation, observer: &mut dyn Observer) -> Result<StageSummary, SolverError> {
+    fn run_stage(
+        &mut self,
+        index: usize,
+        name: &str,
+        kind: Relaxation,
+        observer: &mut dyn Observer,
+    ) -> Result<StageSummary, SolverError> {
         let started = Instant::now();
         let solver = self.model.scene.solver.clone();
         let ramp = index == 0 && self.load_factor < 1.0;
         let dynamic = solver.mode == Mode::Dynamic;
-        let fixed_steps = (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
+        let fixed_steps =
+            (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
         self.refresh_points();
         self.stage_points.clone_from(&self.points);
         self.evaluate();
@@ -1076,7 +1136,8 @@ impl Simulation {
         self.remove_net_force = !load_case && !dynamic && !self.model.boundary.restrains_rigid_motion();
         // after failures the release is local: equilibrium is measured against the force
         // scale of the load case it belongs to, not against the small local imbalance
-        self.stage_force_reference = if load_case { self.force_norm() } else { self.force_norm().max(self.load_case_reference) };
+        self.stage_force_reference =
+            if load_case { self.force_norm() } else { self.force_norm().max(self.load_case_reference) };
         self.previous_kinetic_energy = self.kinetic_energy();
         let tiny = 1e-12 * self.reference_force_scale();
         // a load case must balance on a model without supports; a release after failures
@@ -1106,7 +1167,8 @@ impl Simulation {
             if ramp {
                 self.load_factor = ((local + 1) as f64 / RAMP_STEPS as f64).min(1.0);
             }
-            let damping = if !dynamic && solver.damping == Damping::Viscous { 2.0 * solver.damping_ratio * omega } else { 0.0 };
+            let damping =
+                if !dynamic && solver.damping == Damping::Viscous { 2.0 * solver.damping_ratio * omega } else { 0.0 };
             let omega2 = self.advance(damping)?;
             if omega2 > 0.0 {
                 // adaptive dynamic relaxation (Underwood 1983): track the lowest active mode
@@ -1222,12 +1284,7 @@ fn artificial_stress(s: &Stress, rho: f64, eps: f64) -> Stress {
     let s2 = sn * sn * s.xx - 2.0 * c * sn * s.xy + c * c * s.yy;
     let r1 = if s1 > 0.0 { -eps * s1 / (rho * rho) } else { 0.0 };
     let r2 = if s2 > 0.0 { -eps * s2 / (rho * rho) } else { 0.0 };
-    Stress {
-        xx: c * c * r1 + sn * sn * r2,
-        yy: sn * sn * r1 + c * c * r2,
-        xy: c * sn * (r1 - r2),
-        zz: 0.0,
-    }
+    Stress { xx: c * c * r1 + sn * sn * r2, yy: sn * sn * r1 + c * c * r2, xy: c * sn * (r1 - r2), zz: 0.0 }
 }
 
 #[cfg(test)]
@@ -1238,8 +1295,10 @@ mod tests {
     fn regularised_inverse_inverts_well_conditioned_matrices() {
         let m = [[2.0, 0.5], [0.3, 1.5]];
         let l = regularised_inverse(m);
-        let id = [[m[0][0] * l[0][0] + m[0][1] * l[1][0], m[0][0] * l[0][1] + m[0][1] * l[1][1]],
-                  [m[1][0] * l[0][0] + m[1][1] * l[1][0], m[1][0] * l[0][1] + m[1][1] * l[1][1]]];
+        let id = [
+            [m[0][0] * l[0][0] + m[0][1] * l[1][0], m[0][0] * l[0][1] + m[0][1] * l[1][1]],
+            [m[1][0] * l[0][0] + m[1][1] * l[1][0], m[1][0] * l[0][1] + m[1][1] * l[1][1]],
+        ];
         assert!((id[0][0] - 1.0).abs() < 1e-12 && id[0][1].abs() < 1e-12 && (id[1][1] - 1.0).abs() < 1e-12);
     }
 

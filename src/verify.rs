@@ -289,10 +289,8 @@ pub fn solve_fem(scene: &Scene, points: &[(String, [f64; 2])], dir: &Path) -> Re
     }
     let values = read_fem_csv(&out).map_err(VerifyError::Fem)?;
     let meta_path = out.with_extension("json");
-    let meta: Value = std::fs::read_to_string(&meta_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(Value::Null);
+    let meta: Value =
+        std::fs::read_to_string(&meta_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
     Ok(FemSolution { values, meta, wall_s })
 }
 
@@ -446,7 +444,10 @@ impl<'a> SphInterpolator<'a> {
             })?;
         let i = idx[k as usize];
         let q = pts[k as usize];
-        Some(((q[0] - p[0]).hypot(q[1] - p[1]), FieldValues::from_stress(self.state.stress[i], self.state.displacement[i])))
+        Some((
+            (q[0] - p[0]).hypot(q[1] - p[1]),
+            FieldValues::from_stress(self.state.stress[i], self.state.displacement[i]),
+        ))
     }
 
     /// Values at `p` from region `region` and the number of particles in the fit
@@ -770,7 +771,16 @@ pub fn case_metrics(case: &str, state: &SphState, fem: &FemSolution, cmp: &Compa
                 }
                 tensor_rel = (tensor_norm2(&d) / tensor_norm2(f)).sqrt();
             }
-            NamedPoint { id: p.id.clone(), x: p.x, y: p.y, region: p.region.clone(), sph: *s, fem: *f, error, tensor_rel }
+            NamedPoint {
+                id: p.id.clone(),
+                x: p.x,
+                y: p.y,
+                region: p.region.clone(),
+                sph: *s,
+                fem: *f,
+                error,
+                tensor_rel,
+            }
         })
         .collect();
     let displacement_rel_l2 = matches!(scene.case, Some(CaseSpec::LinedTunnel { .. })).then(|| {
@@ -993,11 +1003,8 @@ fn write_figures(
         let e3: Vec<f64> = a3.iter().zip(&b3).map(|(a, b)| a - b).collect();
         let label = cmp.probes[rows[0]].s_label.clone();
         let singular = rows.iter().any(|&i| cmp.probes[i].kind == ProbeKind::Singular);
-        let title = format!(
-            "{case}: {set} (dx = {} m){}",
-            sph.dx,
-            if singular { ", incl. singular probes" } else { "" }
-        );
+        let title =
+            format!("{case}: {set} (dx = {} m){}", sph.dx, if singular { ", incl. singular probes" } else { "" });
         let name = format!("line-{set}.png");
         plot::line_with_error(
             &dir.join(&name),
@@ -1031,7 +1038,8 @@ fn write_figures(
         }
     }
     let unit = "x (m)";
-    let opts = MapOptions { x_label: unit, y_label: "y (m)", colour_map: ColourMap::Viridis, range, marker_size: sph.dx };
+    let opts =
+        MapOptions { x_label: unit, y_label: "y (m)", colour_map: ColourMap::Viridis, range, marker_size: sph.dx };
     plot::scatter_map(
         &dir.join("map-sph-s1.png"),
         &format!("{case}: SPH σ1 at the particles (dx = {} m)", sph.dx),
@@ -1043,8 +1051,15 @@ fn write_figures(
     .map_err(plot_err)?;
     figs.push("map-sph-s1.png".into());
     let opts_f = MapOptions { marker_size: map_step, ..opts };
-    plot::scatter_map(&dir.join("map-fem-s1.png"), &format!("{case}: FEM σ1 (P2, at a {}×{} grid)", 90, 90), &fem_pts, &fem_s1, "σ1 (MPa)", &opts_f)
-        .map_err(plot_err)?;
+    plot::scatter_map(
+        &dir.join("map-fem-s1.png"),
+        &format!("{case}: FEM σ1 (P2, at a {}×{} grid)", 90, 90),
+        &fem_pts,
+        &fem_s1,
+        "σ1 (MPa)",
+        &opts_f,
+    )
+    .map_err(plot_err)?;
     figs.push("map-fem-s1.png".into());
     let (mut ep, mut ev) = (Vec::new(), Vec::new());
     for (i, p) in cmp.probes.iter().enumerate() {
@@ -1126,7 +1141,15 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
     ] {
         let _ = writeln!(s, "| {k} | {v} |");
     }
-    let _ = writeln!(s, "\nStages: {}\n", m.stages.iter().map(|st| format!("{} ({} steps, residual {:.1e})", st.name, st.steps, st.residual)).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        s,
+        "\nStages: {}\n",
+        m.stages
+            .iter()
+            .map(|st| format!("{} ({} steps, residual {:.1e})", st.name, st.steps, st.residual))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let _ = write!(s, "### Regular probes\n\n{GROUP_HEAD}");
     let mut keys: Vec<&String> = m.regular.keys().collect();
     keys.sort_by_key(|k| (k.as_str() != "all", k.to_string()));
@@ -1138,20 +1161,31 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
     }
     s.push_str(&group_row("diagnostic: nearest particle, no MLS", &m.regular_nearest_particle));
     if let (Some(g), Some(r)) = (&m.singular, m.exclusion_radius) {
-        let _ = write!(s, "\n### Singular probes (within {r} m = 0.5 a of a crack tip)\n\nNot in the rows above. The FEM has no quarter-point elements; neither solver resolves the tip field here.\n\n{GROUP_HEAD}");
+        let _ = write!(
+            s,
+            "\n### Singular probes (within {r} m = 0.5 a of a crack tip)\n\nNot in the rows above. The FEM has no quarter-point elements; neither solver resolves the tip field here.\n\n{GROUP_HEAD}"
+        );
         s.push_str(&group_row("singular", g));
     }
     if let Some(c) = &m.crack_opening {
         let _ = writeln!(
             s,
             "\n### Crack opening at x = 0\n\n| SPH (MLS to the faces) | SPH (rows ±dx/2) | FEM 2 u_y(0, 0+) | infinite plane | SPH error | SPH rows error |\n|---|---|---|---|---|---|\n| {:.4e} m | {:.4e} m | {:.4e} m | {:.4e} m | {} | {} |",
-            c.sph, c.sph_rows, c.fem, c.infinite_plane, pct(c.rel_error), pct(c.rel_error_rows)
+            c.sph,
+            c.sph_rows,
+            c.fem,
+            c.infinite_plane,
+            pct(c.rel_error),
+            pct(c.rel_error_rows)
         );
     }
     if let Some(d) = m.displacement_rel_l2 {
         let _ = writeln!(s, "\nDisplacement rel. L2 over the regular probes (same gauge in both): {}", pct(d));
     }
-    let _ = writeln!(s, "\n### Named points\n\n| point | region | SPH σ1 | FEM σ1 | SPH σ3 | FEM σ3 | Δσ1 | Δσ3 | rel. tensor error |\n|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "\n### Named points\n\n| point | region | SPH σ1 | FEM σ1 | SPH σ3 | FEM σ3 | Δσ1 | Δσ3 | rel. tensor error |\n|---|---|---|---|---|---|---|---|---|"
+    );
     for n in &m.named {
         let g = |v: &Option<FieldValues>, c: &str| mpa(v.as_ref().map(|v| v.get(c)).as_ref());
         let _ = writeln!(
@@ -1222,7 +1256,8 @@ fn markdown_to_html(md: &str) -> String {
         } else if let Some(rest) = l.strip_prefix("![") {
             if let Some((alt, src)) = rest.split_once("](") {
                 let src = src.trim_end_matches(')');
-                let _ = writeln!(html, "<p><img src=\"{}\" alt=\"{}\" style=\"max-width:100%\"></p>", esc(src), esc(alt));
+                let _ =
+                    writeln!(html, "<p><img src=\"{}\" alt=\"{}\" style=\"max-width:100%\"></p>", esc(src), esc(alt));
             }
         } else if !l.is_empty() {
             let _ = writeln!(html, "<p>{}</p>", esc(l));
@@ -1242,7 +1277,10 @@ const METHOD_NOTE: &str = "SPH values at a probe: linear moving least squares (e
 pub fn write_report(out: &Path, results: &[CaseResult], failures: &[(String, String)]) -> Result<(), VerifyError> {
     let mut md = String::from("# iksph verify: SPH against the FEniCSx reference\n\n");
     let _ = writeln!(md, "{METHOD_NOTE}\n");
-    let _ = writeln!(md, "| case | dx (m) | particles | SPH wall (s) | FEM wall (s) | tensor rel. L2 (regular) | crack opening error |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| case | dx (m) | particles | SPH wall (s) | FEM wall (s) | tensor rel. L2 (regular) | crack opening error |\n|---|---|---|---|---|---|---|"
+    );
     for r in results {
         let m = &r.metrics;
         let _ = writeln!(
@@ -1325,7 +1363,9 @@ pub fn verify_command(
                         "verify {c}: tensor rel. L2 {} over {} regular probes{}",
                         pct(m.regular["all"].tensor_rel_l2),
                         m.regular["all"].n,
-                        m.crack_opening.as_ref().map_or(String::new(), |o| format!(", crack opening error {}", pct(o.rel_error)))
+                        m.crack_opening
+                            .as_ref()
+                            .map_or(String::new(), |o| format!(", crack opening error {}", pct(o.rel_error)))
                     );
                 }
                 results.push(r);
@@ -1356,7 +1396,11 @@ mod tests {
     use super::*;
 
     fn state_with(scene: &str, overrides: &[&str]) -> SphState {
-        let s = Scene::from_toml(builtin::scene_text(scene).unwrap(), &overrides.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let s = Scene::from_toml(
+            builtin::scene_text(scene).unwrap(),
+            &overrides.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        )
+        .unwrap();
         let model = Model::build(&s).unwrap();
         let p = &model.particles;
         let n = p.len();
@@ -1419,7 +1463,11 @@ mod tests {
                 assert!((v.ux - (1e-3 * q[0] - 2e-4 * q[1])).abs() < 1e-15, "{scene} {}", p.id);
                 checked += 1;
             }
-            assert!(checked as f64 > 0.97 * probes.len() as f64, "{scene}: only {checked} of {} probes have a value", probes.len());
+            assert!(
+                checked as f64 > 0.97 * probes.len() as f64,
+                "{scene}: only {checked} of {} probes have a value",
+                probes.len()
+            );
         }
     }
 
@@ -1445,7 +1493,8 @@ mod tests {
         let mut st = state_with("lined-circular", &["domain.dx=0.1"]);
         for i in 0..st.solid.len() {
             let name = &st.region_names[st.region[i] as usize];
-            st.stress[i] = if name == "lining" { Stress::new(5.0, 0.0, 0.0, 0.0) } else { Stress::new(-3.0, 0.0, 0.0, 0.0) };
+            st.stress[i] =
+                if name == "lining" { Stress::new(5.0, 0.0, 0.0, 0.0) } else { Stress::new(-3.0, 0.0, 0.0, 0.0) };
         }
         let interp = SphInterpolator::new(&st);
         assert!((interp.at("lining", [3.05 - 1e-4, 0.0]).unwrap().0.sxx - 5.0).abs() < 1e-12);

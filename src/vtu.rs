@@ -123,12 +123,7 @@ pub struct PointArray<'a> {
 impl<'a> PointArray<'a> {
     /// Array without component names.
     pub fn new(name: &'a str, components: usize, data: impl Into<ArrayData<'a>>) -> Self {
-        PointArray {
-            name,
-            components,
-            data: data.into(),
-            component_names: None,
-        }
+        PointArray { name, components, data: data.into(), component_names: None }
     }
 
     /// Same array with component names (`ComponentName0`, ...).
@@ -158,16 +153,10 @@ fn validate(n_points: usize, arrays: &[PointArray]) -> io::Result<()> {
             return Err(invalid(format!("vtu: point array #{i} has an empty name")));
         }
         if arrays[..i].iter().any(|b| b.name == a.name) {
-            return Err(invalid(format!(
-                "vtu: point array '{}' given twice",
-                a.name
-            )));
+            return Err(invalid(format!("vtu: point array '{}' given twice", a.name)));
         }
         if a.components == 0 {
-            return Err(invalid(format!(
-                "vtu: point array '{}' has 0 components",
-                a.name
-            )));
+            return Err(invalid(format!("vtu: point array '{}' has 0 components", a.name)));
         }
         let expected = a.components.checked_mul(n_points);
         if expected != Some(a.data.len()) {
@@ -224,10 +213,7 @@ fn tmp_path(path: &Path) -> PathBuf {
 
 /// Writes through `body` into `<path>.tmp`, syncs it and renames it to `path`.
 /// On error the temporary file is removed (best effort) and `path` is untouched.
-fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut BufWriter<&File>) -> io::Result<()>,
-) -> io::Result<()> {
+fn write_atomically(path: &Path, body: impl FnOnce(&mut BufWriter<&File>) -> io::Result<()>) -> io::Result<()> {
     let tmp = tmp_path(path);
     let result = (|| {
         let file = File::create(&tmp)?;
@@ -281,19 +267,11 @@ pub fn write_vtu(path: &Path, points: &[[f64; 2]], arrays: &[PointArray]) -> io:
          byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
     );
     x.push_str("  <UnstructuredGrid>\n");
-    let _ = writeln!(
-        x,
-        "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">"
-    );
+    let _ = writeln!(x, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
 
     x.push_str("      <PointData>\n");
     for a in arrays {
-        let _ = write!(
-            x,
-            "        <DataArray type=\"{}\" Name=\"{}\"",
-            a.data.vtk_type(),
-            xml_escape(a.name)
-        );
+        let _ = write!(x, "        <DataArray type=\"{}\" Name=\"{}\"", a.data.vtk_type(), xml_escape(a.name));
         if a.components > 1 {
             let _ = write!(x, " NumberOfComponents=\"{}\"", a.components);
         }
@@ -302,11 +280,7 @@ pub fn write_vtu(path: &Path, points: &[[f64; 2]], arrays: &[PointArray]) -> io:
                 let _ = write!(x, " ComponentName{i}=\"{}\"", xml_escape(cn));
             }
         }
-        let _ = writeln!(
-            x,
-            " format=\"appended\" offset=\"{}\"/>",
-            next_block(a.data.byte_len())
-        );
+        let _ = writeln!(x, " format=\"appended\" offset=\"{}\"/>", next_block(a.data.byte_len()));
     }
     x.push_str("      </PointData>\n");
 
@@ -396,11 +370,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
     for (t, f) in entries {
         // `{:?}` is the shortest round-trip form and switches to exponent
         // notation for very small/large values (e.g. `1e-7`).
-        let _ = writeln!(
-            x,
-            "    <DataSet timestep=\"{t:?}\" group=\"\" part=\"0\" file=\"{}\"/>",
-            xml_escape(f)
-        );
+        let _ = writeln!(x, "    <DataSet timestep=\"{t:?}\" group=\"\" part=\"0\" file=\"{}\"/>", xml_escape(f));
     }
     x.push_str("  </Collection>\n");
     x.push_str("</VTKFile>\n");
@@ -432,19 +402,10 @@ mod tests {
     /// `_` up to the trailing `\n  </AppendedData>`, DataArray tags in order).
     fn parse(bytes: &[u8]) -> (String, Vec<u8>, Vec<Tag>) {
         let marker = b"<AppendedData encoding=\"raw\">";
-        let m = bytes
-            .windows(marker.len())
-            .position(|w| w == marker)
-            .expect("AppendedData");
+        let m = bytes.windows(marker.len()).position(|w| w == marker).expect("AppendedData");
         let head_end = m + marker.len();
-        let head = std::str::from_utf8(&bytes[..head_end])
-            .expect("utf8 header")
-            .to_string();
-        let us = head_end
-            + bytes[head_end..]
-                .iter()
-                .position(|&b| b == b'_')
-                .expect("_");
+        let head = std::str::from_utf8(&bytes[..head_end]).expect("utf8 header").to_string();
+        let us = head_end + bytes[head_end..].iter().position(|&b| b == b'_').expect("_");
         assert!(bytes[head_end..us].iter().all(|b| b.is_ascii_whitespace()));
         let tail = b"\n  </AppendedData>\n</VTKFile>\n";
         assert!(bytes.ends_with(tail), "file must end with the closing tags");
@@ -459,10 +420,7 @@ mod tests {
                 name: attr(&t, "Name").expect("Name"),
                 vtk_type: attr(&t, "type").expect("type"),
                 components: attr(&t, "NumberOfComponents").map_or(1, |c| c.parse().unwrap()),
-                offset: attr(&t, "offset")
-                    .expect("offset")
-                    .parse()
-                    .expect("offset int"),
+                offset: attr(&t, "offset").expect("offset").parse().expect("offset int"),
                 attrs: t,
             });
         }
@@ -486,19 +444,13 @@ mod tests {
     }
 
     fn f64s(b: &[u8]) -> Vec<f64> {
-        b.chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-            .collect()
+        b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
     }
     fn i64s(b: &[u8]) -> Vec<i64> {
-        b.chunks_exact(8)
-            .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
-            .collect()
+        b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect()
     }
     fn i32s(b: &[u8]) -> Vec<i32> {
-        b.chunks_exact(4)
-            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
-            .collect()
+        b.chunks_exact(4).map(|c| i32::from_le_bytes(c.try_into().unwrap())).collect()
     }
 
     fn tmpdir() -> tempfile::TempDir {
@@ -508,10 +460,7 @@ mod tests {
     fn no_tmp_left(dir: &Path) {
         for e in fs::read_dir(dir).unwrap() {
             let name = e.unwrap().file_name();
-            assert!(
-                !name.to_string_lossy().ends_with(".tmp"),
-                "left over {name:?}"
-            );
+            assert!(!name.to_string_lossy().ends_with(".tmp"), "left over {name:?}");
         }
     }
 
@@ -547,43 +496,25 @@ mod tests {
         let names: Vec<_> = tags.iter().map(|t| t.name.as_str()).collect();
         assert_eq!(
             names,
-            [
-                "velocity",
-                "density",
-                "stress",
-                "group",
-                "flag",
-                "Points",
-                "connectivity",
-                "offsets",
-                "types"
-            ]
+            ["velocity", "density", "stress", "group", "flag", "Points", "connectivity", "offsets", "types"]
         );
         let types: Vec<_> = tags.iter().map(|t| t.vtk_type.as_str()).collect();
-        assert_eq!(
-            types,
-            [
-                "Float64", "Float64", "Float64", "Int32", "UInt8", "Float64", "Int64", "Int64",
-                "UInt8"
-            ]
-        );
+        assert_eq!(types, ["Float64", "Float64", "Float64", "Int32", "UInt8", "Float64", "Int64", "Int64", "UInt8"]);
         let comps: Vec<_> = tags.iter().map(|t| t.components).collect();
         assert_eq!(comps, [3, 1, 4, 1, 1, 3, 1, 1, 1]);
         // Scalars carry no NumberOfComponents attribute.
         assert!(!tags[1].attrs.contains("NumberOfComponents"));
-        assert!(tags[2].attrs.contains(
-            "ComponentName0=\"xx\" ComponentName1=\"yy\" ComponentName2=\"xy\" ComponentName3=\"zz\""
-        ));
-        assert!(!tags[0].attrs.contains("ComponentName"));
         assert!(
-            tags.windows(2).all(|w| w[0].offset < w[1].offset),
-            "offsets monotone"
+            tags[2]
+                .attrs
+                .contains("ComponentName0=\"xx\" ComponentName1=\"yy\" ComponentName2=\"xy\" ComponentName3=\"zz\"")
         );
+        assert!(!tags[0].attrs.contains("ComponentName"));
+        assert!(tags.windows(2).all(|w| w[0].offset < w[1].offset), "offsets monotone");
 
         // Byte count of the appended section: 9 headers + payloads.
         let n = 3;
-        let expected =
-            9 * 8 + (n * 3 * 8) + n * 8 + n * 4 * 8 + n * 4 + n + (n * 3 * 8) + n * 8 + n * 8 + n;
+        let expected = 9 * 8 + (n * 3 * 8) + n * 8 + n * 4 * 8 + n * 4 + n + (n * 3 * 8) + n * 8 + n * 8 + n;
         assert_eq!(raw.len(), expected);
 
         let b = blocks(&raw, &tags);
@@ -638,12 +569,7 @@ mod tests {
         let dir = tmpdir();
         let path = dir.path().join("bad.vtu");
         let v = [1.0; 5];
-        let err = write_vtu(
-            &path,
-            &[[0.0; 2]; 2],
-            &[PointArray::new("velocity", 3, &v[..])],
-        )
-        .unwrap_err();
+        let err = write_vtu(&path, &[[0.0; 2]; 2], &[PointArray::new("velocity", 3, &v[..])]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
         assert!(err.to_string().contains("'velocity'"), "{err}");
         assert!(!path.exists());
@@ -652,12 +578,7 @@ mod tests {
         // An existing file is left untouched by a rejected write.
         fs::write(&path, b"old").unwrap();
         let g = [1i32; 3];
-        let err = write_vtu(
-            &path,
-            &[[0.0; 2]; 2],
-            &[PointArray::new("group", 1, &g[..])],
-        )
-        .unwrap_err();
+        let err = write_vtu(&path, &[[0.0; 2]; 2], &[PointArray::new("group", 1, &g[..])]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
         assert!(err.to_string().contains("'group'"), "{err}");
         assert_eq!(fs::read(&path).unwrap(), b"old");
@@ -672,10 +593,7 @@ mod tests {
         let s = [0.0; 8];
         let cases: Vec<Vec<PointArray>> = vec![
             vec![PointArray::new("", 1, &v[..])],
-            vec![
-                PointArray::new("a", 1, &v[..]),
-                PointArray::new("a", 1, &v[..]),
-            ],
+            vec![PointArray::new("a", 1, &v[..]), PointArray::new("a", 1, &v[..])],
             vec![PointArray::new("zero", 0, &v[..])],
             vec![PointArray::new("stress", 4, &s[..]).with_component_names(&["xx", "yy"])],
         ];
@@ -710,12 +628,7 @@ mod tests {
         let path = dir.path().join("esc.vtu");
         let v = [0.0; 2];
         let cn: &[&str] = &["a<b", "c\"d"];
-        write_vtu(
-            &path,
-            &[[0.0; 2]],
-            &[PointArray::new("p&q \"r\"", 2, &v[..]).with_component_names(cn)],
-        )
-        .unwrap();
+        write_vtu(&path, &[[0.0; 2]], &[PointArray::new("p&q \"r\"", 2, &v[..]).with_component_names(cn)]).unwrap();
         let bytes = fs::read(&path).unwrap();
         let (head, _, _) = parse(&bytes);
         assert!(head.contains("Name=\"p&amp;q &quot;r&quot;\""));
@@ -726,18 +639,13 @@ mod tests {
     fn pvd_contents() {
         let dir = tmpdir();
         let path = dir.path().join("run.pvd");
-        let entries = vec![
-            (0.0, "snap_0000.vtu".to_string()),
-            (0.1, "snap_0001.vtu".to_string()),
-            (1e-7, "a&b.vtu".to_string()),
-        ];
+        let entries =
+            vec![(0.0, "snap_0000.vtu".to_string()), (0.1, "snap_0001.vtu".to_string()), (1e-7, "a&b.vtu".to_string())];
         write_pvd(&path, &entries).unwrap();
         no_tmp_left(dir.path());
         let s = fs::read_to_string(&path).unwrap();
         assert!(s.starts_with("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\""));
-        assert!(
-            s.contains("<DataSet timestep=\"0.0\" group=\"\" part=\"0\" file=\"snap_0000.vtu\"/>")
-        );
+        assert!(s.contains("<DataSet timestep=\"0.0\" group=\"\" part=\"0\" file=\"snap_0000.vtu\"/>"));
         assert!(s.contains("timestep=\"0.1\" group=\"\" part=\"0\" file=\"snap_0001.vtu\"/>"));
         assert!(s.contains("timestep=\"1e-7\" group=\"\" part=\"0\" file=\"a&amp;b.vtu\"/>"));
         assert!(s.ends_with("  </Collection>\n</VTKFile>\n"));

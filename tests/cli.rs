@@ -30,7 +30,8 @@ fn a_run_writes_snapshots_history_and_summary() {
         .status()
         .unwrap();
     assert!(status.success());
-    for f in ["history.csv", "summary.json", "patch-test.pvd", "patch-test_000_initial.vtu", "patch-test_001_load.vtu"] {
+    for f in ["history.csv", "summary.json", "patch-test.pvd", "patch-test_000_initial.vtu", "patch-test_001_load.vtu"]
+    {
         assert!(out_dir.join(f).is_file(), "{f} missing");
     }
     let summary: serde_json::Value =

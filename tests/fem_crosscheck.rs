@@ -62,7 +62,11 @@ c = load_case(sys.argv[1])\n\
 print(json.dumps({'case': c.case, 'width': c.width, 'height': c.height, 'boundary': c.boundary,\n\
   'materials': {k: vars(m) for k, m in c.materials.items()}, 'geometry': c.geometry, 'loads': c.loads}))\n";
         let out = Command::new(&py).arg("-c").arg(script).arg(&path).current_dir(verify::repo_root()).output().unwrap();
-        assert!(out.status.success(), "{case}: the validator rejected the case JSON: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{case}: the validator rejected the case JSON: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let back: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let ours = casejson::case_json(&s, None).unwrap();
         assert_eq!(back["case"], ours["case"]);
@@ -140,7 +144,13 @@ fn fem_reference_values_still_agree() {
                 let d = (a.get(c) - b.get(c)).abs() / sc;
                 let w = worst.entry(c).or_default();
                 *w = w.max(d);
-                assert!(d <= FEM_TOL, "{case} {}: {c} = {} stored, {} now (rel. {d:.2e} > {FEM_TOL:e})", q.id, a.get(c), b.get(c));
+                assert!(
+                    d <= FEM_TOL,
+                    "{case} {}: {c} = {} stored, {} now (rel. {d:.2e} > {FEM_TOL:e})",
+                    q.id,
+                    a.get(c),
+                    b.get(c)
+                );
             }
         }
         println!("{case}: FEM re-solve agrees with reference/fem/{case}.csv; worst relative change {worst:?}");
@@ -204,7 +214,8 @@ fn run_ci_case(case: &str, overrides: &[String]) -> verify::CaseResult {
     let dir = tmpdir(&format!("xcheck-{case}"));
     let keep = std::env::var_os("IKSPH_CROSSCHECK_OUT").map(PathBuf::from);
     let out = keep.as_ref().map_or(dir.path().to_path_buf(), |k| k.join(case));
-    let opts = VerifyOptions { overrides: overrides.to_vec(), quiet: false, plots: keep.is_some(), ..Default::default() };
+    let opts =
+        VerifyOptions { overrides: overrides.to_vec(), quiet: false, plots: keep.is_some(), ..Default::default() };
     verify::run_case(case, &opts, &out).unwrap_or_else(|e| panic!("{case}: {e}"))
 }
 
@@ -220,7 +231,8 @@ fn check_case(case: &str) {
     );
     let mut failed = Vec::new();
     for (name, value) in gated_values(m) {
-        let gate = g.gates.get(&name).unwrap_or_else(|| panic!("reference/crosscheck.toml: [{case}.gates.{name}] missing"));
+        let gate =
+            g.gates.get(&name).unwrap_or_else(|| panic!("reference/crosscheck.toml: [{case}.gates.{name}] missing"));
         assert!(
             (gate.bound - (gate.measured + gate.margin)).abs() <= 1e-9 * gate.bound.abs().max(1.0),
             "[{case}.gates.{name}]: bound {} is not measured {} + margin {}",
@@ -230,7 +242,10 @@ fn check_case(case: &str) {
         );
         println!("  {name:32} {value:.5} (recorded {:.5}, bound {:.5})", gate.measured, gate.bound);
         if value.is_nan() || value > gate.bound {
-            failed.push(format!("{name} = {value:.5} > bound {:.5} (recorded {:.5} + margin {:.5})", gate.bound, gate.measured, gate.margin));
+            failed.push(format!(
+                "{name} = {value:.5} > bound {:.5} (recorded {:.5} + margin {:.5})",
+                gate.bound, gate.measured, gate.margin
+            ));
         }
     }
     assert!(m.region_mismatches.is_empty(), "{case}: {:?}", m.region_mismatches);
@@ -258,7 +273,10 @@ fn write_measure_crosscheck_metrics() {
         let overrides = all.get(*case).map(|g| g.overrides.clone()).unwrap_or_default();
         let r = run_ci_case(case, &overrides);
         let m = &r.metrics;
-        println!("[{case}] dx = {}, particles {}, steps {}, SPH {:.1} s, FEM {:.1} s", m.dx, m.particles, m.steps, m.sph_wall_s, m.fem_wall_s);
+        println!(
+            "[{case}] dx = {}, particles {}, steps {}, SPH {:.1} s, FEM {:.1} s",
+            m.dx, m.particles, m.steps, m.sph_wall_s, m.fem_wall_s
+        );
         for (k, v) in gated_values(m) {
             println!("  {k} = {v:.6}");
         }

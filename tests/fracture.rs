@@ -57,7 +57,10 @@ fn pressurized_crack_grows_from_both_tips_in_tension() {
     }
     assert!(r.curve.iter().any(|&(p, _)| p < p_i), "at least one increment below initiation");
     let first = r.first_failure.as_ref().unwrap();
-    assert!((first.position[0].abs() - a).abs() < 2.0 * 0.02 && first.position[1].abs() < 0.02, "first failure at a tip: {first:?}");
+    assert!(
+        (first.position[0].abs() - a).abs() < 2.0 * 0.02 && first.position[1].abs() < 0.02,
+        "first failure at a tip: {first:?}"
+    );
     let (mut left, mut right) = (0, 0);
     for f in &r.failures {
         assert_eq!(f.mode, "tensile", "{f:?}");
@@ -78,7 +81,10 @@ fn pressurized_crack_grows_from_both_tips_in_tension() {
 
 fn moduli_statistics(sim: &Simulation) -> (f64, f64) {
     let p = &sim.model.particles;
-    let g: Vec<f64> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid || p.failure[i] != FailureMode::None).map(|i| p.shear_modulus[i]).collect();
+    let g: Vec<f64> = (0..p.len())
+        .filter(|&i| p.phase[i] == Phase::Solid || p.failure[i] != FailureMode::None)
+        .map(|i| p.shear_modulus[i])
+        .collect();
     let mean = g.iter().sum::<f64>() / g.len() as f64;
     let sd = (g.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / g.len() as f64).sqrt();
     (mean, sd / mean)
@@ -131,7 +137,11 @@ fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
         .unwrap();
     assert!(out.status.success(), "first-crack: {}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    Some((v["pressure"].as_f64().unwrap(), v["zone"].as_str().unwrap().replace('_', "-"), v["mode"].as_str().unwrap().to_string()))
+    Some((
+        v["pressure"].as_f64().unwrap(),
+        v["zone"].as_str().unwrap().replace('_', "-"),
+        v["mode"].as_str().unwrap().to_string(),
+    ))
 }
 
 /// The homogeneous lining (m = inf) of the lined tunnel on the 30 m model at dx = 0.3 m

@@ -299,7 +299,13 @@ fn one_and_two_threads_give_bit_identical_results() {
     let bits = |s: &iksph::stress::Stress| [s.xx.to_bits(), s.yy.to_bits(), s.xy.to_bits(), s.zz.to_bits()];
     for i in 0..p.len() {
         assert_eq!(p.phase[i], q.phase[i], "particle {i}: phase");
-        assert_eq!(bits(&p.stress[i]), bits(&q.stress[i]), "particle {i}: stress {:?} vs {:?}", p.stress[i], q.stress[i]);
+        assert_eq!(
+            bits(&p.stress[i]),
+            bits(&q.stress[i]),
+            "particle {i}: stress {:?} vs {:?}",
+            p.stress[i],
+            q.stress[i]
+        );
         assert_eq!(p.position[i].map(f64::to_bits), q.position[i].map(f64::to_bits), "particle {i}: position");
         assert_eq!(p.velocity[i].map(f64::to_bits), q.velocity[i].map(f64::to_bits), "particle {i}: velocity");
         assert_eq!(p.density[i].to_bits(), q.density[i].to_bits(), "particle {i}: density");
@@ -320,7 +326,11 @@ fn check_blow_up(sim: &Simulation, err: SolverError) -> String {
             assert!(step > 0);
             assert!(particle < p.len(), "particle {particle} of {}", p.len());
             assert_eq!(p.phase[particle], Phase::Solid, "the particle reported is a solid");
-            assert_eq!(position.map(f64::to_bits), p.position[particle].map(f64::to_bits), "position of particle {particle}");
+            assert_eq!(
+                position.map(f64::to_bits),
+                p.position[particle].map(f64::to_bits),
+                "position of particle {particle}"
+            );
             assert!(!what.is_empty() && !likely_cause.is_empty());
             what
         }
@@ -401,7 +411,11 @@ fn self_equilibrated_free_block_relaxes() {
     let d = max_deviation(&sim, [-p0, 0.0, 0.0, -0.25 * p0]);
     let p = &sim.model.particles;
     let mean_ux = (0..p.len()).map(|i| p.displacement(i)[0]).sum::<f64>() / p.len() as f64;
-    eprintln!("balanced free block: {} steps, max deviation / p = {:?}, mean u_x {mean_ux:.2e} m", summary[0].steps, d.map(|x| x / p0));
+    eprintln!(
+        "balanced free block: {} steps, max deviation / p = {:?}, mean u_x {mean_ux:.2e} m",
+        summary[0].steps,
+        d.map(|x| x / p0)
+    );
     for (k, name) in ["xx", "yy", "xy", "zz"].iter().enumerate() {
         assert!(d[k] < 2e-3 * p0, "σ_{name} deviates by {:.3e} p (measured ≤ 1.2e-3 p)", d[k] / p0);
     }
@@ -508,8 +522,17 @@ fn soft_stiff_pair_stays_stable_under_sudden_load() {
         2.0 * us
     );
     assert!(sim.step > 5000);
-    assert!(watch.max_ke < 1.1 * ke_bound, "kinetic energy {:.4} J/m exceeds the work bound {ke_bound:.4}", watch.max_ke);
-    assert!(watch.max_settlement < 1.1 * 2.0 * us, "settlement {:.4e} m exceeds 2 u_s = {:.4e}", watch.max_settlement, 2.0 * us);
+    assert!(
+        watch.max_ke < 1.1 * ke_bound,
+        "kinetic energy {:.4} J/m exceeds the work bound {ke_bound:.4}",
+        watch.max_ke
+    );
+    assert!(
+        watch.max_settlement < 1.1 * 2.0 * us,
+        "settlement {:.4e} m exceeds 2 u_s = {:.4e}",
+        watch.max_settlement,
+        2.0 * us
+    );
     let p = &sim.model.particles;
     assert!((0..n).all(|i| p.stress[i].is_finite()));
 }
@@ -538,6 +561,10 @@ fn soft_over_stiff_relaxes_to_uniform_vertical_stress() {
     let t = LAYER_LOAD;
     let d = max_deviation(&sim, [t / 3.0, t, 0.0, t / 3.0]);
     eprintln!("soft over stiff: {result:?}, {} steps, max deviation / |t| = {:?}", sim.step, d.map(|x| x / t.abs()));
-    assert!(result.is_ok(), "no equilibrium within 20 000 steps: {result:?}; σ_yy off by {:.2} % of |t|", 100.0 * d[1] / t.abs());
+    assert!(
+        result.is_ok(),
+        "no equilibrium within 20 000 steps: {result:?}; σ_yy off by {:.2} % of |t|",
+        100.0 * d[1] / t.abs()
+    );
     assert!(d[1] < 0.01 * t.abs(), "σ_yy deviates by {:.2} % of |t|", 100.0 * d[1] / t.abs());
 }
