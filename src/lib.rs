@@ -14,26 +14,22 @@
 //! - The model is a rectangle centred on the origin, filled with a lattice of
 //!   particles of spacing dx at cell centres.
 
-pub mod analytic;
-pub mod boundary;
-pub mod builtin;
-pub mod casejson;
+// Layers, lowest first; each depends only on those above it in this list.
+/// The built-in cases of cases.md: setup, exact solutions and probe sets.
 pub mod cases;
-pub mod converge;
-pub mod fracture;
+/// The scene as plain data (TOML schema, validation, built-in scenes).
+pub mod config;
+/// Signed-distance shapes, the horseshoe, segments and lining zones (pure geometry).
 pub mod geometry;
-pub mod interp;
-pub mod kernel;
-pub mod material;
+/// Output files: VTU/PVD snapshots, the run writer, the case JSON.
+pub mod io;
+/// Building the discrete model from a scene; stages (birth and death); heterogeneity.
 pub mod model;
-pub mod neighbours;
-pub mod output;
-pub mod particles;
-pub mod plot;
-pub mod pressurization;
-pub mod probes;
-pub mod scene;
-pub mod solver;
-pub mod stress;
+/// Protocols: relaxation, the staged run, the paper's step schedule, fracturing and pressurization.
+pub mod protocol;
+/// Figures (plotters) and report pages.
+pub mod report;
+/// The SPH discretisation: kernels, neighbours, particles, constitutive update, forces, the simulation.
+pub mod sph;
+/// The harness: FEM reference, probes, interpolation, metrics, convergence sweeps.
 pub mod verify;
-pub mod vtu;

@@ -6,13 +6,14 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 
-use iksph::builtin;
-use iksph::kernel::KERNELS;
+use iksph::config::builtin;
+use iksph::config::{InSitu, Scene};
+use iksph::io::run::{RunSummary, RunWriter, write_summary};
 use iksph::model::Model;
-use iksph::output::{RunSummary, RunWriter, write_summary};
-use iksph::particles::Phase;
-use iksph::scene::{InSitu, Scene};
-use iksph::solver::{Simulation, SolverError};
+use iksph::protocol;
+use iksph::sph::kernel::KERNELS;
+use iksph::sph::particles::Phase;
+use iksph::sph::{Simulation, SolverError};
 
 /// 2P-IKSPH: SPH for elastic-brittle solids with water-pressure-driven fracture.
 #[derive(Parser)]
@@ -128,7 +129,7 @@ fn main() -> ExitCode {
             iksph::verify::verify_command(&cases, dx, kernel, &set, &out, quiet)
         }
         Command::Converge { case, dx, set, out, quiet } => {
-            iksph::converge::converge_command(&case, &dx, &set, &out, quiet)
+            iksph::verify::converge::converge_command(&case, &dx, &set, &out, quiet)
         }
     }
 }
@@ -176,9 +177,9 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             }
         };
         writer.initial(&sim);
-        let result = sim.run(&mut writer);
+        let outcome = protocol::run(&mut sim, &mut writer);
         let mut error = None;
-        let stages = match result {
+        let stages = match outcome.stages {
             Ok(s) => s,
             Err(e) => {
                 if matches!(e, SolverError::BlowUp { .. })
@@ -211,10 +212,10 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             steps: sim.step,
             wall_time_s: started.elapsed().as_secs_f64(),
             error: error.as_ref().map(|e| e.to_string()),
-            fracture: sim.fracture.clone(),
+            fracture: outcome.fracture.clone(),
         };
-        if let Some(f) = &sim.fracture
-            && let Err(e) = iksph::output::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
+        if let Some(f) = &outcome.fracture
+            && let Err(e) = iksph::io::run::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
         {
             eprintln!("error: cannot plot into {}: {e}", dir.display());
             return ExitCode::FAILURE;

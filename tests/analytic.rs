@@ -2,19 +2,20 @@
 //! test, the lined circular tunnel and Kirsch. Measured errors and their bounds
 //! (measured value + stated margin) are kept in `reference/analytic.toml`.
 
-use iksph::builtin;
+use iksph::config::Scene;
+use iksph::config::builtin;
 use iksph::model::Model;
-use iksph::particles::Phase;
-use iksph::scene::Scene;
-use iksph::solver::{Silent, Simulation};
-use iksph::stress::Stress;
+use iksph::protocol::{self, Silent};
+use iksph::sph::Simulation;
+use iksph::sph::particles::Phase;
+use iksph::sph::stress::Stress;
 
 fn run(name: &str, overrides: &[&str]) -> Simulation {
     let text = builtin::scene_text(name).expect("built-in scene");
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let scene = Scene::from_toml(text, &overrides).expect("valid scene");
     let mut sim = Simulation::new(Model::build(&scene).expect("model"));
-    sim.run(&mut Silent).expect("converges");
+    protocol::run(&mut sim, &mut Silent).stages.expect("converges");
     sim
 }
 

@@ -15,10 +15,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use iksph::builtin;
-use iksph::casejson;
-use iksph::probes;
-use iksph::scene::Scene;
+use iksph::config::Scene;
+use iksph::config::builtin;
+use iksph::io::case_json;
+use iksph::verify::probes;
 use iksph::verify::{self, FieldValues, VerifyOptions};
 
 /// The design cases gated in CI.
@@ -55,7 +55,7 @@ fn case_json_passes_the_python_validator() {
     for case in verify::ALL_CASES {
         let s = scene(case);
         let path = dir.path().join(format!("{case}.json"));
-        casejson::write_case_json(&s, None, &path).unwrap();
+        case_json::write_case_json(&s, None, &path).unwrap();
         let script = "import json, sys\n\
 from fenics_ref.case import load_case\n\
 c = load_case(sys.argv[1])\n\
@@ -68,7 +68,7 @@ print(json.dumps({'case': c.case, 'width': c.width, 'height': c.height, 'boundar
             String::from_utf8_lossy(&out.stderr)
         );
         let back: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let ours = casejson::case_json(&s, None).unwrap();
+        let ours = case_json::case_json(&s, None).unwrap();
         assert_eq!(back["case"], ours["case"]);
         assert_eq!(back["width"], ours["domain"]["width"]);
         assert_eq!(back["height"], ours["domain"]["height"]);

@@ -9,35 +9,45 @@
 //!    seed → another field with the same statistics.
 //! 3. The homogeneous lining's initiation pressure against the FEM first-crack pressure.
 
-use iksph::builtin::scene_text;
-use iksph::fracture::Group;
+use iksph::config::Scene;
+use iksph::config::builtin::scene_text;
 use iksph::model::Model;
-use iksph::particles::{FailureMode, Phase};
-use iksph::pressurization::FractureResult;
-use iksph::scene::Scene;
-use iksph::solver::{Silent, Simulation, StageSummary};
+use iksph::protocol::FractureResult;
+use iksph::protocol::{self, Silent, StageSummary};
+use iksph::sph::Simulation;
+use iksph::sph::particles::Group;
+use iksph::sph::particles::{FailureMode, Phase};
 
 fn scene(name: &str, overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     Scene::from_toml(scene_text(name).expect("built-in scene"), &o).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Runs a scene on its `solver.threads`; the simulation and its stage summaries.
-fn run_scene(scene: &Scene) -> (Simulation, Vec<StageSummary>) {
+/// A finished fracturing run: the simulation, its stage summaries and its fracture result.
+struct Finished {
+    sim: Simulation,
+    stages: Vec<StageSummary>,
+    fracture: FractureResult,
+}
+
+/// Runs a scene on its `solver.threads`.
+fn run_scene(scene: &Scene) -> Finished {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(scene.solver.threads).build().unwrap();
     pool.install(|| {
         let mut sim = Simulation::new(Model::build(scene).unwrap());
-        let stages = sim.run(&mut Silent).unwrap_or_else(|e| panic!("{e}"));
-        (sim, stages)
+        let outcome = protocol::run(&mut sim, &mut Silent);
+        let stages = outcome.stages.unwrap_or_else(|e| panic!("{e}"));
+        let fracture = outcome.fracture.expect("a fracturing scene has a fracture result");
+        Finished { sim, stages, fracture }
     })
 }
 
-fn run(name: &str, overrides: &[&str]) -> Simulation {
-    run_scene(&scene(name, overrides)).0
+fn run(name: &str, overrides: &[&str]) -> Finished {
+    run_scene(&scene(name, overrides))
 }
 
-fn result(sim: &Simulation) -> &FractureResult {
-    sim.fracture.as_ref().expect("a fracturing scene has a fracture result")
+fn result(run: &Finished) -> &FractureResult {
+    &run.fracture
 }
 
 /// The crack block at dx = 0.02 m (a = 5 dx), residual 1e-3: 2500 particles.
@@ -45,8 +55,8 @@ const CRACK_BLOCK: [&str; 2] = ["domain.dx=0.02", "solver.tolerance=1e-3"];
 
 #[test]
 fn pressurized_crack_grows_from_both_tips_in_tension() {
-    let sim = run("crack-block-fracture", &CRACK_BLOCK);
-    let r = result(&sim);
+    let finished = run("crack-block-fracture", &CRACK_BLOCK);
+    let (sim, r) = (&finished.sim, result(&finished));
     let a = 0.1;
     let p_i = r.initiation_pressure.expect("the crack must start to grow below p_max = 5 MPa");
     // measured 1.6 MPa at dx 0.02 (σ_t = 3 MPa); below it nothing failed
@@ -102,14 +112,14 @@ fn heterogeneous_block_is_reproducible_and_seed_dependent() {
     let one = with(&["solver.threads=1", "fracture.seed=11"]);
     let two = with(&["solver.threads=2", "fracture.seed=11"]);
     let other = with(&["solver.threads=2", "fracture.seed=12"]);
-    assert_eq!(one.model.particles.stress, two.model.particles.stress, "1 and 2 threads differ");
+    assert_eq!(one.sim.model.particles.stress, two.sim.model.particles.stress, "1 and 2 threads differ");
     assert_eq!(result(&one), result(&two));
-    assert_ne!(one.model.particles.shear_modulus, other.model.particles.shear_modulus);
+    assert_ne!(one.sim.model.particles.shear_modulus, other.sim.model.particles.shear_modulus);
     // both fields have the Weibull(m = 5) statistics of G = E/(2(1+ν)): mean G of the table
     // within 4 standard errors (cv/√2500 = 0.46 %), cv 0.229 within 10 % (2500 samples)
     let g_table = 10.0e9 / 2.5;
     for sim in [&one, &other] {
-        let (mean, cv) = moduli_statistics(sim);
+        let (mean, cv) = moduli_statistics(&sim.sim);
         assert!((mean / g_table - 1.0).abs() < 4.0 * 0.229 / 50.0, "mean G {mean}");
         assert!((cv / 0.229 - 1.0).abs() < 0.1, "cv {cv}");
     }
@@ -128,7 +138,7 @@ fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
     };
     let dir = tempfile::tempdir().unwrap();
     let case = dir.path().join("case.json");
-    iksph::casejson::write_case_json(scene, None, &case).unwrap();
+    iksph::io::case_json::write_case_json(scene, None, &case).unwrap();
     let out = std::process::Command::new(py)
         .args(["-m", "fenics_ref", "first-crack", "--case"])
         .arg(&case)
@@ -171,8 +181,8 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
     ];
     let scene = scene("lined-tunnel-fracture", &overrides);
     let Some((p_fem, zone_fem, mode_fem)) = fem_first_crack(&scene) else { return };
-    let (sim, _) = run_scene(&scene);
-    let r = result(&sim);
+    let finished = run_scene(&scene);
+    let r = result(&finished);
     let p_sph = r.initiation_pressure.expect("the homogeneous lining must crack below p_max");
     assert!(!r.initiation_at_first_increment, "initiation at the first increment: lower fracture.pressure_start");
     assert_eq!(r.failed_before_pressurization, 0);
@@ -206,11 +216,12 @@ fn paper_step_schedule_runs_fixed_stage_lengths() {
         "materials.lining.weibull_shape=inf",
         "case.internal_pressure=3.0e6",
     ];
-    let (sim, stages) = run_scene(&scene("lined-tunnel-fracture", &overrides));
+    let finished = run_scene(&scene("lined-tunnel-fracture", &overrides));
+    let (sim, stages) = (&finished.sim, &finished.stages);
     let steps: Vec<u64> = stages.iter().map(|s| s.steps).collect();
     assert_eq!(steps, vec![4000, 1000, 1000, 4000]);
     assert_eq!(sim.step, 10_000);
-    let r = result(&sim);
+    let r = result(&finished);
     assert_eq!(r.failed_before_pressurization, 0, "the homogeneous lining holds before the water");
     // 3 MPa is far above the quasi-static initiation pressure (1.7 MPa at dx 0.3)
     assert!(!r.failures.is_empty(), "nothing failed at 3 MPa");

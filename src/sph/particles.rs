@@ -4,8 +4,9 @@
 //! support of its solid neighbours — excavated core with its fictitious support,
 //! water at pressure p_w, a dry fissure, or free space (zero stress).
 
-use crate::fracture::{Group, Strength};
-use crate::stress::Stress;
+use serde::Serialize;
+
+use crate::sph::stress::Stress;
 
 /// Whether a particle deforms or only carries a prescribed stress.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,6 +40,41 @@ impl FailureMode {
             FailureMode::Tensile => 1,
             FailureMode::Shear => 2,
             FailureMode::Detached => 3,
+        }
+    }
+}
+
+/// Strength of one particle (Pa, degrees); cases.md 'Failure criterion'.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Strength {
+    /// Tensile strength σ_t (tension cut-off).
+    pub tensile: f64,
+    /// Cohesion c of the Mohr–Coulomb line.
+    pub cohesion: f64,
+    /// Friction angle φ (degrees).
+    pub friction_angle_deg: f64,
+}
+
+/// Group of a particle in the group discrimination of paper §4.3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Group {
+    /// Intact solid, excavated or free void: neither water nor fissure.
+    #[default]
+    None,
+    /// Water group W: carries the water pressure.
+    Water,
+    /// Fissure group F: failed, dry (traction-free).
+    Fissure,
+}
+
+impl Group {
+    /// Code written to the `water_group` output array: 0 none, 1 water, 2 dry fissure.
+    pub fn code(self) -> u8 {
+        match self {
+            Group::None => 0,
+            Group::Water => 1,
+            Group::Fissure => 2,
         }
     }
 }

@@ -4,7 +4,7 @@
 //! the SPH runs once per setting, one change at a time from a base setting (the
 //! scene's solver settings at the base spacing):
 //! - resolution: every dx of the levels (≥ 4; default per case, [`default_levels`]);
-//! - kernel: every kernel of [`crate::kernel::KERNELS`] (a kernel added to the
+//! - kernel: every kernel of [`crate::sph::kernel::KERNELS`] (a kernel added to the
 //!   registry shows up here without further code);
 //! - kernel-gradient correction off;
 //! - κ = h/dx ∈ {1.0, 1.3, 1.6}, CFL ∈ {0.15, 0.3, 0.5}, tolerance ∈ {1e-2, 1e-3, 1e-4}
@@ -23,9 +23,9 @@ use std::process::ExitCode;
 
 use serde::Serialize;
 
-use crate::kernel::KERNELS;
-use crate::plot::{self, Series};
-use crate::probes;
+use crate::report::plot::{self, Series};
+use crate::sph::kernel::KERNELS;
+use crate::verify::probes;
 use crate::verify::{self, VerifyOptions};
 
 /// Error targets for "the fastest setting that reaches".

@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::particles::{Particles, Phase};
-use crate::plot::{MapOptions, PlotError, Series, category_map, scatter_map, xy_lines};
-use crate::pressurization::FractureResult;
-use crate::solver::{Observer, Simulation, StageSummary, StepReport};
-use crate::vtu::{PointArray, vec2_to_xyz, write_pvd, write_vtu};
+use crate::io::vtu::{PointArray, vec2_to_xyz, write_pvd, write_vtu};
+use crate::protocol::FractureResult;
+use crate::protocol::{Observer, StageSummary, StepReport};
+use crate::report::plot::{MapOptions, PlotError, Series, category_map, scatter_map, xy_lines};
+use crate::sph::Simulation;
+use crate::sph::particles::{Particles, Phase};
 
 /// Writes one particle snapshot with the arrays ParaView and the harness read:
 /// displacement, velocity, density, stress (xx, yy, xy, zz), sigma1, sigma3,

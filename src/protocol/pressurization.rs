@@ -9,12 +9,15 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::cases::CaseSpec;
-use crate::fracture::{Group, failure_mode, wet_fissures};
+use super::observer::{Observer, StageSummary};
+use super::relaxation::{Relaxation, Relaxer};
+use super::water::wet_fissures;
+use crate::config::CaseSpec;
 use crate::geometry::LiningZone;
-use crate::particles::{FailureMode, Phase};
-use crate::solver::{Observer, Relaxation, Simulation, SolverError, StageSummary};
-use crate::stress::Stress;
+use crate::sph::failure::failure_mode;
+use crate::sph::particles::{FailureMode, Group, Phase};
+use crate::sph::stress::Stress;
+use crate::sph::{Simulation, SolverError};
 
 /// One failed particle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -292,6 +295,7 @@ impl Fracturing {
     pub fn settle(
         &mut self,
         sim: &mut Simulation,
+        relaxer: &mut Relaxer,
         stage_index: usize,
         stage: &str,
         observer: &mut dyn Observer,
@@ -309,8 +313,13 @@ impl Fracturing {
             if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
                 return Ok(false);
             }
-            let summary =
-                sim.relax(stage_index, &format!("{stage} round {round}"), Relaxation::AfterFailure, observer)?;
+            let summary = relaxer.relax(
+                sim,
+                stage_index,
+                &format!("{stage} round {round}"),
+                Relaxation::AfterFailure,
+                observer,
+            )?;
             summaries.push(summary);
         }
         Ok(false)
@@ -321,6 +330,7 @@ impl Fracturing {
     pub fn pressurize(
         &mut self,
         sim: &mut Simulation,
+        relaxer: &mut Relaxer,
         stage_index: usize,
         observer: &mut dyn Observer,
         summaries: &mut Vec<StageSummary>,
@@ -337,8 +347,8 @@ impl Fracturing {
             }
             set_water_pressure(sim, self.pressure);
             let label = format!("{name} p = {:.3} MPa", self.pressure / 1e6);
-            summaries.push(sim.relax(stage_index, &label, Relaxation::LoadCase, observer)?);
-            let through = self.settle(sim, stage_index, &label, observer, summaries)?;
+            summaries.push(relaxer.relax(sim, stage_index, &label, Relaxation::LoadCase, observer)?);
+            let through = self.settle(sim, relaxer, stage_index, &label, observer, summaries)?;
             self.result.curve.push((self.pressure, self.result.failures.len()));
             if through {
                 self.result.failure_pressure = Some(self.pressure);

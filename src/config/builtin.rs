@@ -2,13 +2,13 @@
 
 /// (name, TOML text) of each built-in scene.
 pub const SCENES: &[(&str, &str)] = &[
-    ("lined-circular", include_str!("../scenes/lined-circular.toml")),
-    ("kirsch", include_str!("../scenes/kirsch.toml")),
-    ("crack-block", include_str!("../scenes/crack-block.toml")),
-    ("crack-block-fracture", include_str!("../scenes/crack-block-fracture.toml")),
-    ("lined-tunnel", include_str!("../scenes/lined-tunnel.toml")),
-    ("lined-tunnel-fracture", include_str!("../scenes/lined-tunnel-fracture.toml")),
-    ("patch-test", include_str!("../scenes/patch-test.toml")),
+    ("lined-circular", include_str!("../../scenes/lined-circular.toml")),
+    ("kirsch", include_str!("../../scenes/kirsch.toml")),
+    ("crack-block", include_str!("../../scenes/crack-block.toml")),
+    ("crack-block-fracture", include_str!("../../scenes/crack-block-fracture.toml")),
+    ("lined-tunnel", include_str!("../../scenes/lined-tunnel.toml")),
+    ("lined-tunnel-fracture", include_str!("../../scenes/lined-tunnel-fracture.toml")),
+    ("patch-test", include_str!("../../scenes/patch-test.toml")),
 ];
 
 /// The TOML text of a built-in scene.
@@ -27,7 +27,7 @@ pub fn description(text: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use crate::config::Scene;
 
     #[test]
     fn every_builtin_scene_is_valid() {

@@ -2,9 +2,9 @@
 //! reference (`fenics_ref`) on common probes.
 //!
 //! For each case:
-//! 1. the case JSON is written from the scene ([`crate::casejson`]) and the FEM is
+//! 1. the case JSON is written from the scene ([`crate::io::case_json`]) and the FEM is
 //!    run on it (`<venv>/bin/python -m fenics_ref solve`), at the probes of
-//!    `reference/probes/<case>.csv` ([`crate::probes`]) and at a dense map grid;
+//!    `reference/probes/<case>.csv` ([`crate::verify::probes`]) and at a dense map grid;
 //! 2. the SPH scene runs to equilibrium (every stage relaxed to `solver.tolerance`);
 //! 3. SPH values at a probe come from [`interp::mls_linear`] (moving least squares,
 //!    linear basis: exact for any field linear in x and y, tested in `interp` and
@@ -33,6 +33,10 @@
 //! have a free rigid motion, and the kirsch SPH starts from the far-field state,
 //! so their displacements are not compared.
 
+pub mod converge;
+pub mod mls;
+pub mod probes;
+
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -42,19 +46,20 @@ use std::time::Instant;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::builtin;
-use crate::casejson;
-use crate::cases::CaseSpec;
+use mls::mls_linear;
+use probes::{Probe, ProbeKind};
+
+use crate::config::builtin;
+use crate::config::{CaseSpec, CrackSpec, Scene};
 use crate::geometry::segments_cross;
-use crate::interp::mls_linear;
+use crate::io::case_json;
 use crate::model::Model;
-use crate::neighbours::ProbeGrid;
-use crate::particles::Phase;
-use crate::plot::{self, ColourMap, MapOptions, Series};
-use crate::probes::{self, Probe, ProbeKind};
-use crate::scene::{CrackSpec, Scene};
-use crate::solver::{Silent, Simulation, StageSummary};
-use crate::stress::Stress;
+use crate::protocol::{self, Silent, StageSummary};
+use crate::report::plot::{self, ColourMap, MapOptions, Series};
+use crate::sph::Simulation;
+use crate::sph::neighbours::ProbeGrid;
+use crate::sph::particles::Phase;
+use crate::sph::stress::Stress;
 
 /// The cases `iksph verify` runs without arguments: the two that the project must cross-check.
 pub const DEFAULT_CASES: &[&str] = &["crack-block", "lined-tunnel"];
@@ -259,7 +264,7 @@ pub fn solve_fem(scene: &Scene, points: &[(String, [f64; 2])], dir: &Path) -> Re
     let py = python()?;
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let case_path = dir.join("case.json");
-    casejson::write_case_json(scene, None, &case_path).map_err(VerifyError::Input)?;
+    case_json::write_case_json(scene, None, &case_path).map_err(VerifyError::Input)?;
     let probe_path = dir.join("fem_probes.csv");
     let mut text = String::from("id,x,y\n");
     for (id, p) in points {
@@ -339,11 +344,11 @@ struct Progress {
     stage: String,
 }
 
-impl crate::solver::Observer for Progress {
+impl crate::protocol::Observer for Progress {
     fn stage_started(&mut self, sim: &Simulation, stage: usize) {
         self.stage = sim.model.stages[stage].name.clone();
     }
-    fn step_done(&mut self, _sim: &Simulation, r: &crate::solver::StepReport) {
+    fn step_done(&mut self, _sim: &Simulation, r: &crate::protocol::StepReport) {
         if self.last.elapsed().as_secs_f64() > 20.0 {
             eprintln!("  SPH stage {}: step {}, residual {:.2e}", self.stage, r.step, r.residual);
             self.last = Instant::now();
@@ -364,12 +369,12 @@ pub fn run_sph(scene: &Scene, progress: bool) -> Result<SphState, VerifyError> {
         .map_err(|e| VerifyError::Input(format!("solver.threads = {}: {e}", scene.solver.threads)))?;
     pool.install(|| {
         let mut sim = Simulation::new(model);
-        let result = if progress {
-            sim.run(&mut Progress { last: Instant::now(), stage: String::new() })
+        let outcome = if progress {
+            protocol::run(&mut sim, &mut Progress { last: Instant::now(), stage: String::new() })
         } else {
-            sim.run(&mut Silent)
+            protocol::run(&mut sim, &mut Silent)
         };
-        let stages = result.map_err(|e| VerifyError::Sph(e.to_string()))?;
+        let stages = outcome.stages.map_err(|e| VerifyError::Sph(e.to_string()))?;
         let p = &sim.model.particles;
         let n = p.len();
         Ok(SphState {

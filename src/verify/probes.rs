@@ -22,10 +22,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::builtin;
-use crate::cases::CaseSpec;
+use crate::config::CaseSpec;
+use crate::config::Scene;
+use crate::config::builtin;
 use crate::geometry::HorseshoeGeometry;
-use crate::scene::Scene;
 
 /// Distance (m) by which a probe "on" a face is moved into its solid; for the crack block
 /// the along-crack probes sit 0.01 a above the face instead.

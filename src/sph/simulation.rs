@@ -1,5 +1,6 @@
-//! Time integration of the 2P-IKSPH equations (paper eqs. 1 and 15) for the solid
-//! particles, and quasi-static solution of each stage by dynamic relaxation.
+//! The solver state around a model and the time integration of the 2P-IKSPH
+//! equations (paper eqs. 1 and 15) for the solid particles; the protocols that drive
+//! it through stages (relaxation, fracturing) are in `crate::protocol`.
 //!
 //! One step (leapfrog, velocities at half steps):
 //! 1. v^{n+½} = v^{n−½} + dt a^n (with viscous or kinetic damping in relaxation);
@@ -14,119 +15,17 @@
 //!    see the crack's water stress). For equal densities this is eq. (1); unlike it,
 //!    it is exact for a uniform stress across an interface of two densities.
 
-use std::time::Instant;
-
 use rayon::prelude::*;
 
-use crate::boundary::GhostState;
-use crate::fracture::{Group, WaterForm};
+use super::boundary::GhostState;
+use super::error::SolverError;
+use super::material::mie_gruneisen_pressure;
+use super::model::Model;
+use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
+use super::particles::{Group, Phase};
+use super::stress::{Stress, deviatoric_stress_rate, stress_power};
+use crate::config::{InSitu, Kinematics, WaterForm};
 use crate::geometry::segments_cross;
-use crate::material::mie_gruneisen_pressure;
-use crate::model::Model;
-use crate::neighbours::{NeighbourList, RebuildPolicy, cell_list};
-use crate::particles::Phase;
-use crate::pressurization::{FractureResult, Fracturing};
-use crate::scene::{Damping, InSitu, Kinematics, Mode, StageSpec};
-use crate::stress::{Stress, deviatoric_stress_rate, stress_power};
-
-/// Steps of the paper's in-situ load ramp (§5.3).
-pub const RAMP_STEPS: u64 = 1000;
-/// Steps of the paper's in-situ hold after the ramp (§5.3).
-pub const HOLD_STEPS: u64 = 3000;
-
-/// Why a run stopped early.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SolverError {
-    /// A non-finite value, an escaping particle or growing energy.
-    BlowUp {
-        /// Step at which it was detected.
-        step: u64,
-        /// The particle.
-        particle: usize,
-        /// Its position.
-        position: [f64; 2],
-        /// What was seen.
-        what: String,
-        /// The likely cause.
-        likely_cause: String,
-    },
-    /// The loads of a stage do not balance and no edge holds the model.
-    UnsupportedLoad {
-        /// The stage.
-        stage: String,
-        /// Net force |Σ f_i| over the sum of |f_i|.
-        net_force_ratio: f64,
-    },
-    /// A stage did not reach the tolerance within the step limit.
-    StepLimit {
-        /// The stage.
-        stage: String,
-        /// Steps taken.
-        steps: u64,
-        /// Residual reached.
-        residual: f64,
-        /// The tolerance asked for.
-        tolerance: f64,
-    },
-}
-
-impl std::fmt::Display for SolverError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SolverError::BlowUp { step, particle, position, what, likely_cause } => write!(
-                f,
-                "numerical blow-up at step {step}: particle {particle} at ({:.4}, {:.4}): {what}; likely cause: {likely_cause}",
-                position[0], position[1]
-            ),
-            SolverError::UnsupportedLoad { stage, net_force_ratio } => write!(
-                f,
-                "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
-            ),
-            SolverError::StepLimit { stage, steps, residual, tolerance } => write!(
-                f,
-                "stage \"{stage}\" stopped at the step limit solver.max_steps = {steps} with residual {residual:.3e} > solver.tolerance = {tolerance:.1e}; raise solver.max_steps or solver.tolerance"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for SolverError {}
-
-/// Per-step diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StepReport {
-    /// Global step number.
-    pub step: u64,
-    /// Time (s).
-    pub time: f64,
-    /// Time step (s).
-    pub dt: f64,
-    /// Kinetic energy (J per metre of thickness).
-    pub kinetic_energy: f64,
-    /// L2 norm of the out-of-balance force (N/m).
-    pub force_norm: f64,
-    /// Relative residual force of the current stage.
-    pub residual: f64,
-    /// Load factor of ramped loads.
-    pub load_factor: f64,
-}
-
-/// Summary of one stage.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct StageSummary {
-    /// Stage name.
-    pub name: String,
-    /// Steps taken in the stage.
-    pub steps: u64,
-    /// Relative residual at the end.
-    pub residual: f64,
-    /// Kinetic energy at the end.
-    pub kinetic_energy: f64,
-    /// Whether the tolerance was reached (quasi-static) or the duration (dynamic).
-    pub converged: bool,
-    /// Wall time (s).
-    pub wall_time_s: f64,
-}
 
 /// A particle or ghost as its neighbours see it during one step.
 #[derive(Debug, Clone, Copy)]
@@ -137,20 +36,6 @@ struct PointState {
     volume: f64,
     density: f64,
 }
-
-/// Observer of a run (output writers, progress bars).
-pub trait Observer {
-    /// A stage begins.
-    fn stage_started(&mut self, _sim: &Simulation, _stage: usize) {}
-    /// A step finished.
-    fn step_done(&mut self, _sim: &Simulation, _report: &StepReport) {}
-    /// A stage ended.
-    fn stage_finished(&mut self, _sim: &Simulation, _summary: &StageSummary) {}
-}
-
-/// An observer that does nothing.
-pub struct Silent;
-impl Observer for Silent {}
 
 /// The solver state around a model.
 pub struct Simulation {
@@ -192,38 +77,11 @@ pub struct Simulation {
     /// Current time step (s).
     pub dt: f64,
     load_factor: f64,
-    stage_force_reference: f64,
-    load_case_reference: f64,
     /// Remove the net force (releases after failures on a model without supports).
     remove_net_force: bool,
-    previous_kinetic_energy: f64,
     energy_bound: f64,
     /// Names of the physics modules active in this run.
     pub modules: Vec<String>,
-    /// Failures and critical pressures of a fracturing run (scenes with `[fracture]`).
-    pub fracture: Option<FractureResult>,
-    /// The fracturing state while a paper-steps run checks failures after every step.
-    fracturing: Option<Fracturing>,
-}
-
-/// The largest water pressure of the model (water particles and cracks), Pa.
-fn water_pressure(model: &Model) -> f64 {
-    let p = &model.particles;
-    (0..p.len())
-        .filter(|&i| p.group[i] == Group::Water)
-        .map(|i| -p.stress[i].xx)
-        .chain(model.cracks.iter().map(|c| c.pressure))
-        .fold(0.0, f64::max)
-}
-
-/// What a relaxation is for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Relaxation {
-    /// A stage or a load increment: converged relative to its own largest force.
-    LoadCase,
-    /// The release after failures at an unchanged load: converged relative to the
-    /// force scale of the load case before it.
-    AfterFailure,
 }
 
 /// The 2×2 identity.
@@ -326,13 +184,8 @@ impl Simulation {
             time: 0.0,
             dt: 0.0,
             load_factor: if ramp { 0.0 } else { 1.0 },
-            stage_force_reference: 0.0,
-            load_case_reference: 0.0,
             remove_net_force: false,
-            previous_kinetic_energy: 0.0,
             energy_bound: f64::INFINITY,
-            fracture: None,
-            fracturing: None,
             modules,
             model,
         };
@@ -995,7 +848,7 @@ impl Simulation {
     /// the released support (cases.md 'Stages', superposition), not the discretisation
     /// error of the rock's large hoop stress against the lining's small one; a failed
     /// particle releases exactly the stress it carried.
-    pub(crate) fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
+    pub fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
         let old_phase = self.model.particles.phase.clone();
         let old_stress = self.model.particles.stress.clone();
         apply(&mut self.model);
@@ -1021,207 +874,34 @@ impl Simulation {
         self.refresh_points();
     }
 
-    /// Runs every stage of the model.
-    pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
-        let stages = self.model.stages.clone();
-        let mut summaries = Vec::new();
-        if self.model.scene.solver.mode == Mode::PaperSteps {
-            return self.run_paper_steps(observer);
-        }
-        let mut fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
-        let result = (|| {
-            for (k, stage) in stages.iter().enumerate() {
-                self.begin_stage(k, stage);
-                observer.stage_started(self, k);
-                let Some(fr) = fracturing.as_mut() else {
-                    summaries.push(self.relax(k, &stage.name, Relaxation::LoadCase, observer)?);
-                    continue;
-                };
-                if k + 1 == stages.len() {
-                    fr.pressurize(self, k, observer, &mut summaries)?;
-                } else {
-                    summaries.push(self.relax(k, &stage.name, Relaxation::LoadCase, observer)?);
-                    if fr.settle(self, k, &stage.name, observer, &mut summaries)? {
-                        fr.failed_through_in(&stage.name);
-                        break;
-                    }
-                }
-            }
-            Ok(())
-        })();
-        self.fracture = fracturing.map(|f| f.result);
-        result.map(|_| summaries)
-    }
-
-    /// Applies stage k's actions: the first stage's on the model as built, later ones as
-    /// a superposed topology change.
-    fn begin_stage(&mut self, k: usize, stage: &StageSpec) {
-        if k > 0 && !stage.actions.is_empty() {
-            self.change_topology(|model| model.apply_stage(stage));
-        } else {
-            self.model.apply_stage(stage);
-        }
-    }
-
-    /// The paper's step schedule: every stage a fixed number of steps, failure checked
-    /// after each step, the water at its full pressure from the operation stage on.
-    fn run_paper_steps(&mut self, observer: &mut dyn Observer) -> Result<Vec<StageSummary>, SolverError> {
-        let stages = self.model.stages.clone();
-        let mut summaries = Vec::new();
-        self.fracturing = self.model.scene.fracture.is_some().then(|| Fracturing::new(self));
-        let mut result = Ok(());
-        for (k, stage) in stages.iter().enumerate() {
-            self.begin_stage(k, stage);
-            if let Some(f) = self.fracturing.as_mut() {
-                f.set_pressure(water_pressure(&self.model));
-            }
-            observer.stage_started(self, k);
-            match self.run_stage(k, &stage.name, Relaxation::LoadCase, observer) {
-                Ok(summary) => {
-                    observer.stage_finished(self, &summary);
-                    summaries.push(summary);
-                }
-                Err(e) => {
-                    result = Err(e);
-                    break;
-                }
-            }
-        }
-        self.fracture = self.fracturing.take().map(|f| f.finish_paper_steps());
-        result.map(|_| summaries)
-    }
-
-    /// Relaxes the current state to equilibrium as stage `index` (label `name`).
-    pub(crate) fn relax(
-        &mut self,
-        index: usize,
-        name: &str,
-        kind: Relaxation,
-        observer: &mut dyn Observer,
-    ) -> Result<StageSummary, SolverError> {
-        let summary = self.run_stage(index, name, kind, observer)?;
-        if kind == Relaxation::LoadCase {
-            self.load_case_reference = self.stage_force_reference;
-        }
-        observer.stage_finished(self, &summary);
-        if !summary.converged {
-            return Err(SolverError::StepLimit {
-                stage: summary.name,
-                steps: summary.steps,
-                residual: summary.residual,
-                tolerance: self.model.scene.solver.tolerance,
-            });
-        }
-        Ok(summary)
-    }
-
-    fn run_stage(
-        &mut self,
-        index: usize,
-        name: &str,
-        kind: Relaxation,
-        observer: &mut dyn Observer,
-    ) -> Result<StageSummary, SolverError> {
-        let started = Instant::now();
-        let solver = self.model.scene.solver.clone();
-        let ramp = index == 0 && self.load_factor < 1.0;
-        let dynamic = solver.mode == Mode::Dynamic;
-        let fixed_steps =
-            (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
+    /// Begins a stage or load case at the current state: the stage displacement (the hourglass
+    /// control's reference) restarts, forces are evaluated and the kinetic-energy bound of the
+    /// blow-up check is set from the loads.
+    pub fn start_stage(&mut self) {
         self.refresh_points();
         self.stage_points.clone_from(&self.points);
         self.evaluate();
         self.energy_bound = self.compute_energy_bound();
-        let load_case = kind == Relaxation::LoadCase;
-        self.remove_net_force = !load_case && !dynamic && !self.model.boundary.restrains_rigid_motion();
-        // after failures the release is local: equilibrium is measured against the force
-        // scale of the load case it belongs to, not against the small local imbalance
-        self.stage_force_reference =
-            if load_case { self.force_norm() } else { self.force_norm().max(self.load_case_reference) };
-        self.previous_kinetic_energy = self.kinetic_energy();
-        let tiny = 1e-12 * self.reference_force_scale();
-        // a load case must balance on a model without supports; a release after failures
-        // is not a load case
-        if load_case && !dynamic && !self.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
-            let p = &self.model.particles;
-            let (mut net, mut total) = ([0.0; 2], 0.0);
-            for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
-                net[0] += self.force[i][0];
-                net[1] += self.force[i][1];
-                total += self.force[i][0].hypot(self.force[i][1]);
-            }
-            let ratio = net[0].hypot(net[1]) / total;
-            if ratio > 1e-3 {
-                return Err(SolverError::UnsupportedLoad { stage: name.to_string(), net_force_ratio: ratio });
-            }
-        }
-        let first_step = self.step;
-        let mut omega = self.lowest_frequency_estimate();
-        let mut residual = if self.stage_force_reference > tiny { 1.0 } else { 0.0 };
-        let mut converged = !dynamic && !ramp && fixed_steps.is_none() && residual <= solver.tolerance;
-        while !converged {
-            let local = self.step - first_step;
-            if local >= solver.max_steps && fixed_steps.is_none() {
-                break;
-            }
-            if ramp {
-                self.load_factor = ((local + 1) as f64 / RAMP_STEPS as f64).min(1.0);
-            }
-            let damping =
-                if !dynamic && solver.damping == Damping::Viscous { 2.0 * solver.damping_ratio * omega } else { 0.0 };
-            let omega2 = self.advance(damping)?;
-            if omega2 > 0.0 {
-                // adaptive dynamic relaxation (Underwood 1983): track the lowest active mode
-                omega = omega2.sqrt().min(2.0 / self.dt.max(1e-300));
-            }
-            let mut ke = self.kinetic_energy();
-            if !dynamic && solver.damping == Damping::Kinetic && ke < self.previous_kinetic_energy {
-                for v in self.model.particles.velocity.iter_mut() {
-                    *v = [0.0; 2];
-                }
-                ke = 0.0;
-            }
-            self.previous_kinetic_energy = ke;
-            let norm = self.force_norm();
-            self.stage_force_reference = self.stage_force_reference.max(norm);
-            residual = if self.stage_force_reference > tiny { norm / self.stage_force_reference } else { 0.0 };
-            let report = StepReport {
-                step: self.step,
-                time: self.time,
-                dt: self.dt,
-                kinetic_energy: ke,
-                force_norm: norm,
-                residual,
-                load_factor: self.load_factor,
-            };
-            observer.step_done(self, &report);
-            if fixed_steps.is_some()
-                && let Some(mut fracturing) = self.fracturing.take()
-            {
-                fracturing.fail_and_record(self, name);
-                self.fracturing = Some(fracturing);
-            }
-            let local = self.step - first_step;
-            converged = if let Some(n) = fixed_steps {
-                local >= n
-            } else if dynamic {
-                self.time >= solver.duration * (index + 1) as f64 - 1e-15
-            } else {
-                residual <= solver.tolerance && (!ramp || local >= RAMP_STEPS + HOLD_STEPS)
-            };
-        }
-        Ok(StageSummary {
-            name: name.to_string(),
-            steps: self.step - first_step,
-            residual,
-            kinetic_energy: self.kinetic_energy(),
-            converged,
-            wall_time_s: started.elapsed().as_secs_f64(),
-        })
+    }
+
+    /// The factor on ramped loads (ghost tractions and carriers).
+    pub fn load_factor(&self) -> f64 {
+        self.load_factor
+    }
+
+    /// Sets the factor on ramped loads (the paper's in-situ ramp).
+    pub fn set_load_factor(&mut self, factor: f64) {
+        self.load_factor = factor;
+    }
+
+    /// Removes the net force and moment of the solids as rigid accelerations (a release after
+    /// failures in a model without supports, which would otherwise drift).
+    pub fn set_rigid_mode_removal(&mut self, on: bool) {
+        self.remove_net_force = on;
     }
 
     /// Largest in-plane stress component of particles, ghosts and crack pressures (Pa).
-    fn largest_stress(&self) -> f64 {
+    pub fn largest_stress(&self) -> f64 {
         self.model
             .particles
             .stress
@@ -1233,14 +913,14 @@ impl Simulation {
     }
 
     /// A force scale σ_max dx √N for deciding that a stage starts in equilibrium.
-    fn reference_force_scale(&self) -> f64 {
+    pub fn reference_force_scale(&self) -> f64 {
         let p = &self.model.particles;
         let s_max = self.largest_stress();
         s_max * self.model.lattice.dx * (p.len() as f64).sqrt()
     }
 
     /// ω₁ ≈ π c_s / L, the lowest shear frequency of the model (for viscous damping).
-    fn lowest_frequency_estimate(&self) -> f64 {
+    pub fn lowest_frequency_estimate(&self) -> f64 {
         let p = &self.model.particles;
         let cs = (0..p.len())
             .filter(|&i| p.phase[i] == Phase::Solid)

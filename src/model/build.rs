@@ -1,69 +1,17 @@
-//! A model built from a scene: the particle lattice with regions and materials
-//! (the paper's "particle domain searching method", §4.1, by signed-distance
-//! shapes), ghost layers for the edge conditions, cracks and stages.
+//! Building a model from a scene: the paper's "particle domain searching method"
+//! (§4.1) by signed-distance shapes paints regions and materials on the lattice, cut
+//! cells fit curved surfaces that are void from the start, ghost layers carry the
+//! edge conditions.
 
-use crate::boundary::{BoundarySpec, Ghost, Lattice, build_ghosts};
-use crate::fracture::{Group, Strength, quantity, uniform, weibull};
-use crate::kernel::{Kernel, kernel_by_name};
-use crate::material::Material;
-use crate::particles::{Particles, Phase};
-use crate::scene::{CrackSpec, RegionSpec, Scene, StageAction, StageSpec};
-use crate::stress::Stress;
-
-/// Sets particle i's strength and, under heterogeneity, its Young's modulus, cohesion
-/// and tensile strength from Weibull draws with the material's mean (paper eq. 16,
-/// cases.md 'Heterogeneity'); ν is kept, so G and K scale with E.
-pub fn draw_properties(particles: &mut Particles, i: usize, material: &Material, seed: u64) {
-    let spec = &material.spec;
-    let m = spec.weibull_shape.unwrap_or(f64::INFINITY);
-    let draw = |mean: f64, q: u64| weibull(mean, m, uniform(seed, i, q));
-    if m.is_finite() {
-        let factor = draw(spec.youngs_modulus, quantity::YOUNGS_MODULUS) / spec.youngs_modulus;
-        particles.shear_modulus[i] = material.shear_modulus * factor;
-        particles.bulk_modulus[i] = material.bulk_modulus * factor;
-    }
-    particles.strength[i] = match (spec.can_fail, spec.tensile_strength, spec.cohesion, spec.friction_angle_deg) {
-        (true, Some(t), Some(c), Some(phi)) => Some(Strength {
-            tensile: draw(t, quantity::TENSILE_STRENGTH),
-            cohesion: draw(c, quantity::COHESION),
-            friction_angle_deg: phi,
-        }),
-        _ => None,
-    };
-}
-
-/// The exact solution of a case, if it has one.
-pub type ExactStress = Box<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
-
-/// Everything the solver needs, derived once from a scene.
-pub struct Model {
-    /// The scene it was built from (after the case expanded it).
-    pub scene: Scene,
-    /// The particle lattice.
-    pub lattice: Lattice,
-    /// Materials, indexed as in `particles.material`.
-    pub materials: Vec<Material>,
-    /// Regions in painting order (index = `particles.region`).
-    pub regions: Vec<RegionSpec>,
-    /// The particles.
-    pub particles: Particles,
-    /// Edge conditions.
-    pub boundary: BoundarySpec,
-    /// Ghost particles outside the model.
-    pub ghosts: Vec<Ghost>,
-    /// Cracks.
-    pub cracks: Vec<CrackSpec>,
-    /// Stages in order.
-    pub stages: Vec<StageSpec>,
-    /// Initial in-plane stress of the solids.
-    pub initial_stress: Option<[f64; 3]>,
-    /// The kernel.
-    pub kernel: &'static dyn Kernel,
-    /// Smoothing length h = κ dx.
-    pub smoothing_length: f64,
-    /// The case's exact stress, where it has one.
-    pub exact: Option<ExactStress>,
-}
+use super::heterogeneity::draw_properties;
+use crate::config::{RegionSpec, Scene, StageAction, StageSpec};
+use crate::geometry::distance_to_segment;
+use crate::sph::boundary::{Lattice, build_ghosts};
+use crate::sph::kernel::kernel_by_name;
+use crate::sph::material::Material;
+use crate::sph::model::Model;
+use crate::sph::particles::{Group, Particles, Phase};
+use crate::sph::stress::Stress;
 
 impl Model {
     /// Builds the model; errors name the scene key at fault.
@@ -177,63 +125,6 @@ impl Model {
             exact,
         })
     }
-
-    /// Index of a region by name.
-    pub fn region_index(&self, name: &str) -> Option<u16> {
-        self.regions.iter().position(|r| r.name == name).map(|i| i as u16)
-    }
-
-    /// Index of a material by name.
-    pub fn material_index(&self, name: &str) -> Option<u32> {
-        self.materials.iter().position(|m| m.name == name).map(|i| i as u32)
-    }
-
-    /// Applies a stage's actions (paper §4.2 birth and death).
-    pub fn apply_stage(&mut self, stage: &StageSpec) {
-        for action in &stage.actions {
-            match action {
-                StageAction::Excavate { region, stress } => {
-                    let r = self.region_index(region).expect("validated region");
-                    let carried = Stress::new(stress[0], stress[1], stress[2], 0.0);
-                    for i in 0..self.particles.len() {
-                        if self.particles.region[i] == r {
-                            self.particles.make_void(i, carried);
-                        }
-                    }
-                }
-                StageAction::Activate { region, material } => {
-                    let r = self.region_index(region).expect("validated region");
-                    let mi = self.material_index(material).expect("validated material");
-                    let m = &self.materials[mi as usize];
-                    let seed = self.scene.fracture.as_ref().map_or(1, |f| f.seed);
-                    for i in 0..self.particles.len() {
-                        if self.particles.region[i] == r {
-                            self.particles.make_solid(i, mi, m.spec.rho, m.shear_modulus, m.bulk_modulus, Stress::ZERO);
-                            draw_properties(&mut self.particles, i, m, seed);
-                        }
-                    }
-                }
-                StageAction::Pressurize { region, pressure } => {
-                    let r = self.region_index(region).expect("validated region");
-                    for i in 0..self.particles.len() {
-                        if self.particles.region[i] == r && self.particles.phase[i] == Phase::Void {
-                            self.particles.stress[i] = Stress::pressure(*pressure);
-                            self.particles.group[i] = Group::Water;
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// Largest P-wave speed among solid particles (m/s).
-    pub fn max_wave_speed(&self) -> f64 {
-        let p = &self.particles;
-        (0..p.len())
-            .filter(|&i| p.phase[i] == Phase::Solid)
-            .map(|i| ((p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]) / p.density[i]).sqrt())
-            .fold(0.0, f64::max)
-    }
 }
 
 /// The particle of one lattice cell: its region, position and volume.
@@ -296,13 +187,4 @@ fn cut_cell(
         cy += centroid[r][1];
     }
     Some(CellParticle { region, position: [cx / solid as f64, cy / solid as f64], volume: fraction * dx * dx })
-}
-
-/// Euclidean distance from p to the segment a–b.
-pub fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = [b[0] - a[0], b[1] - a[1]];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 { ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    ((ap[0] - t * ab[0]).powi(2) + (ap[1] - t * ab[1]).powi(2)).sqrt()
 }

@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::boundary::BoundarySpec;
-use crate::cases::CaseSpec;
+use crate::config::BoundarySpec;
+use crate::config::CaseSpec;
+use crate::config::MaterialSpec;
 use crate::geometry::Shape;
-use crate::material::MaterialSpec;
 
 /// A complete scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -296,7 +296,7 @@ pub struct SolverSettings {
     /// Gray–Monaghan–Swift artificial stress ε (0 = off).
     pub artificial_stress: f64,
     /// How water particles load the solid: "isotropic" (−p_w I) or "directional" (paper eq. 11).
-    pub water_form: crate::fracture::WaterForm,
+    pub water_form: WaterForm,
     /// Hourglass control α: penalty on the part of the stage displacement that the
     /// particle's linear field does not explain, relative to the shear modulus (0 = off).
     pub hourglass: f64,
@@ -337,7 +337,7 @@ impl Default for SolverSettings {
             viscosity_beta: 0.0,
             artificial_stress: 0.0,
             hourglass: HOURGLASS_DEFAULT,
-            water_form: crate::fracture::WaterForm::Isotropic,
+            water_form: WaterForm::Isotropic,
             energy: false,
             mode: Mode::QuasiStatic,
             duration: 0.0,
@@ -354,11 +354,11 @@ impl Default for SolverSettings {
 
 impl SolverSettings {
     fn check(&self) -> Result<(), String> {
-        if crate::kernel::kernel_by_name(&self.kernel).is_none() {
+        if crate::sph::kernel::kernel_by_name(&self.kernel).is_none() {
             return Err(format!(
                 "solver.kernel = \"{}\" is not a kernel; known: {}",
                 self.kernel,
-                crate::kernel::kernel_names().join(", ")
+                crate::sph::kernel::kernel_names().join(", ")
             ));
         }
         let positive = [("kappa", self.kappa), ("cfl", self.cfl), ("tolerance", self.tolerance)];
@@ -582,6 +582,18 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
         cur = entry.as_table_mut().ok_or_else(|| SceneError(format!("--set {assignment}: {part} is not a table")))?;
     }
     Ok(())
+}
+
+/// How water acts on the solid particles next to it (paper §3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaterForm {
+    /// A water particle carries −p_w I: the full pressure on every face it touches.
+    #[default]
+    Isotropic,
+    /// Paper eq. 11: water particle j acts on solid i with σp = −p_w n_ij ⊗ n_ij,
+    /// n_ij the unit vector from j to i (eqs. 8–10).
+    Directional,
 }
 
 #[cfg(test)]

@@ -20,9 +20,9 @@ use std::path::Path;
 
 use serde_json::{Map, Value, json};
 
-use crate::cases::CaseSpec;
-use crate::material::MaterialSpec;
-use crate::scene::Scene;
+use crate::config::CaseSpec;
+use crate::config::MaterialSpec;
+use crate::config::Scene;
 
 /// The schema tag of the case JSON.
 pub const SCHEMA: &str = "iksph-case/1";
@@ -160,7 +160,7 @@ pub fn write_case_json(scene: &Scene, mesh: Option<MeshControls>, path: &Path) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::builtin;
+    use crate::config::builtin;
 
     fn scene(name: &str) -> Scene {
         Scene::from_toml(builtin::scene_text(name).expect("built-in"), &[]).expect("valid")

@@ -1,0 +1,172 @@
+//! Quasi-static solution of a stage by dynamic relaxation: viscous damping at twice
+//! the lowest active frequency, estimated every step by the Rayleigh quotient of the
+//! step's displacement and force increments (adaptive DR, Underwood 1983), or kinetic
+//! damping; a stage is in equilibrium when the L2 norm of the out-of-balance force
+//! falls below `solver.tolerance` times its largest value in the stage. The same loop
+//! runs dynamic stages (no damping, for `solver.duration`) and the paper's fixed step
+//! schedule.
+
+use std::time::Instant;
+
+use super::observer::{Observer, StageSummary, StepReport};
+use super::pressurization::Fracturing;
+use crate::config::{Damping, Mode};
+use crate::sph::particles::Phase;
+use crate::sph::{Simulation, SolverError};
+
+/// Steps of the paper's in-situ load ramp (§5.3).
+pub const RAMP_STEPS: u64 = 1000;
+/// Steps of the paper's in-situ hold after the ramp (§5.3).
+pub const HOLD_STEPS: u64 = 3000;
+
+/// What a relaxation is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Relaxation {
+    /// A stage or a load increment: converged relative to its own largest force.
+    LoadCase,
+    /// The release after failures at an unchanged load: converged relative to the
+    /// force scale of the load case before it.
+    AfterFailure,
+}
+
+/// The dynamic-relaxation driver and the force scales its residuals are measured against.
+#[derive(Debug, Clone, Default)]
+pub struct Relaxer {
+    /// Largest out-of-balance force norm of the current stage (N/m).
+    stage_force_reference: f64,
+    /// The same of the last load case (the scale of a release after failures).
+    load_case_reference: f64,
+}
+
+impl Relaxer {
+    /// Relaxes the current state to equilibrium as stage `index` (label `name`); the step
+    /// limit is an error.
+    pub fn relax(
+        &mut self,
+        sim: &mut Simulation,
+        index: usize,
+        name: &str,
+        kind: Relaxation,
+        observer: &mut dyn Observer,
+    ) -> Result<StageSummary, SolverError> {
+        let summary = self.run_stage(sim, index, name, kind, observer, None)?;
+        if kind == Relaxation::LoadCase {
+            self.load_case_reference = self.stage_force_reference;
+        }
+        observer.stage_finished(sim, &summary);
+        if !summary.converged {
+            return Err(SolverError::StepLimit {
+                stage: summary.name,
+                steps: summary.steps,
+                residual: summary.residual,
+                tolerance: sim.model.scene.solver.tolerance,
+            });
+        }
+        Ok(summary)
+    }
+
+    /// Runs stage `index` (label `name`) to equilibrium, to its duration (dynamic) or for its
+    /// fixed steps (paper steps, with `per_step_failures` checked after every step).
+    pub fn run_stage(
+        &mut self,
+        sim: &mut Simulation,
+        index: usize,
+        name: &str,
+        kind: Relaxation,
+        observer: &mut dyn Observer,
+        mut per_step_failures: Option<&mut Fracturing>,
+    ) -> Result<StageSummary, SolverError> {
+        let started = Instant::now();
+        let solver = sim.model.scene.solver.clone();
+        let ramp = index == 0 && sim.load_factor() < 1.0;
+        let dynamic = solver.mode == Mode::Dynamic;
+        let fixed_steps =
+            (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
+        sim.start_stage();
+        let load_case = kind == Relaxation::LoadCase;
+        sim.set_rigid_mode_removal(!load_case && !dynamic && !sim.model.boundary.restrains_rigid_motion());
+        // after failures the release is local: equilibrium is measured against the force
+        // scale of the load case it belongs to, not against the small local imbalance
+        self.stage_force_reference =
+            if load_case { sim.force_norm() } else { sim.force_norm().max(self.load_case_reference) };
+        let mut previous_kinetic_energy = sim.kinetic_energy();
+        let tiny = 1e-12 * sim.reference_force_scale();
+        // a load case must balance on a model without supports; a release after failures
+        // is not a load case
+        if load_case && !dynamic && !sim.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
+            let p = &sim.model.particles;
+            let (mut net, mut total) = ([0.0; 2], 0.0);
+            for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
+                net[0] += sim.force[i][0];
+                net[1] += sim.force[i][1];
+                total += sim.force[i][0].hypot(sim.force[i][1]);
+            }
+            let ratio = net[0].hypot(net[1]) / total;
+            if ratio > 1e-3 {
+                return Err(SolverError::UnsupportedLoad { stage: name.to_string(), net_force_ratio: ratio });
+            }
+        }
+        let first_step = sim.step;
+        let mut omega = sim.lowest_frequency_estimate();
+        let mut residual = if self.stage_force_reference > tiny { 1.0 } else { 0.0 };
+        let mut converged = !dynamic && !ramp && fixed_steps.is_none() && residual <= solver.tolerance;
+        while !converged {
+            let local = sim.step - first_step;
+            if local >= solver.max_steps && fixed_steps.is_none() {
+                break;
+            }
+            if ramp {
+                sim.set_load_factor(((local + 1) as f64 / RAMP_STEPS as f64).min(1.0));
+            }
+            let damping =
+                if !dynamic && solver.damping == Damping::Viscous { 2.0 * solver.damping_ratio * omega } else { 0.0 };
+            let omega2 = sim.advance(damping)?;
+            if omega2 > 0.0 {
+                // adaptive dynamic relaxation (Underwood 1983): track the lowest active mode
+                omega = omega2.sqrt().min(2.0 / sim.dt.max(1e-300));
+            }
+            let mut ke = sim.kinetic_energy();
+            if !dynamic && solver.damping == Damping::Kinetic && ke < previous_kinetic_energy {
+                for v in sim.model.particles.velocity.iter_mut() {
+                    *v = [0.0; 2];
+                }
+                ke = 0.0;
+            }
+            previous_kinetic_energy = ke;
+            let norm = sim.force_norm();
+            self.stage_force_reference = self.stage_force_reference.max(norm);
+            residual = if self.stage_force_reference > tiny { norm / self.stage_force_reference } else { 0.0 };
+            let report = StepReport {
+                step: sim.step,
+                time: sim.time,
+                dt: sim.dt,
+                kinetic_energy: ke,
+                force_norm: norm,
+                residual,
+                load_factor: sim.load_factor(),
+            };
+            observer.step_done(sim, &report);
+            if fixed_steps.is_some()
+                && let Some(fracturing) = per_step_failures.as_deref_mut()
+            {
+                fracturing.fail_and_record(sim, name);
+            }
+            let local = sim.step - first_step;
+            converged = if let Some(n) = fixed_steps {
+                local >= n
+            } else if dynamic {
+                sim.time >= solver.duration * (index + 1) as f64 - 1e-15
+            } else {
+                residual <= solver.tolerance && (!ramp || local >= RAMP_STEPS + HOLD_STEPS)
+            };
+        }
+        Ok(StageSummary {
+            name: name.to_string(),
+            steps: sim.step - first_step,
+            residual,
+            kinetic_energy: sim.kinetic_energy(),
+            converged,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        })
+    }
+}

@@ -1,0 +1,3 @@
+//! Figures and report pages: line, log–log and map plots (plotters).
+
+pub mod plot;

@@ -1,0 +1,59 @@
+//! Why a run stopped early: the errors of the solver and of the protocols that drive it.
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolverError {
+    /// A non-finite value, an escaping particle or growing energy.
+    BlowUp {
+        /// Step at which it was detected.
+        step: u64,
+        /// The particle.
+        particle: usize,
+        /// Its position.
+        position: [f64; 2],
+        /// What was seen.
+        what: String,
+        /// The likely cause.
+        likely_cause: String,
+    },
+    /// The loads of a stage do not balance and no edge holds the model.
+    UnsupportedLoad {
+        /// The stage.
+        stage: String,
+        /// Net force |Σ f_i| over the sum of |f_i|.
+        net_force_ratio: f64,
+    },
+    /// A stage did not reach the tolerance within the step limit.
+    StepLimit {
+        /// The stage.
+        stage: String,
+        /// Steps taken.
+        steps: u64,
+        /// Residual reached.
+        residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+    },
+}
+
+impl std::fmt::Display for SolverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolverError::BlowUp { step, particle, position, what, likely_cause } => write!(
+                f,
+                "numerical blow-up at step {step}: particle {particle} at ({:.4}, {:.4}): {what}; likely cause: {likely_cause}",
+                position[0], position[1]
+            ),
+            SolverError::UnsupportedLoad { stage, net_force_ratio } => write!(
+                f,
+                "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
+            ),
+            SolverError::StepLimit { stage, steps, residual, tolerance } => write!(
+                f,
+                "stage \"{stage}\" stopped at the step limit solver.max_steps = {steps} with residual {residual:.3e} > solver.tolerance = {tolerance:.1e}; raise solver.max_steps or solver.tolerance"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SolverError {}

@@ -1,0 +1,18 @@
+//! The SPH discretisation: kernels, neighbour search, the particle state, the
+//! materials and constitutive update, ghost boundaries, the failure criterion, the
+//! discrete model and the [`Simulation`] that evaluates and advances it.
+
+pub mod boundary;
+pub mod error;
+pub mod failure;
+pub mod kernel;
+pub mod material;
+pub mod model;
+pub mod neighbours;
+pub mod particles;
+pub mod simulation;
+pub mod stress;
+
+pub use error::SolverError;
+pub use model::Model;
+pub use simulation::Simulation;
