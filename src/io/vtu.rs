@@ -2,7 +2,8 @@
 //! collections (`.pvd`).
 //!
 //! Leaf module: no other crate module and no external crate is used; the XML is
-//! written by hand.
+//! written by hand because vtkio 0.6.3's compressed output is unreadable and the
+//! raw-appended format is short and checked with meshio (`tests/output.rs`).
 //!
 //! File layout of a `.vtu` written by [`write_vtu`]:
 //!
