@@ -89,7 +89,7 @@ impl MaterialSpec {
             return Err(format!("{} = {phi} must lie in [0, 90)", key("friction_angle_deg")));
         }
         if let Some(m) = self.weibull_shape
-            && !(m > 0.0)
+            && (m.is_nan() || m <= 0.0)
         {
             return Err(format!("{} = {m} must be positive (inf = homogeneous)", key("weibull_shape")));
         }

@@ -160,7 +160,7 @@ impl Observer for RunWriter {
     }
 
     fn step_done(&mut self, sim: &Simulation, r: &StepReport) {
-        if r.step % self.history_every == 0 {
+        if r.step.is_multiple_of(self.history_every) {
             let row = HistoryRow {
                 step: r.step,
                 time: r.time,
@@ -173,14 +173,14 @@ impl Observer for RunWriter {
                 self.error.get_or_insert(e.into());
             }
         }
-        if r.step % 50 == 0 {
+        if r.step.is_multiple_of(50) {
             self.progress.set_position(r.step);
             self.progress.set_message(format!("residual {:.2e}", r.residual));
         }
-        if r.step % CHECKPOINT_EVERY == 0 {
+        if r.step.is_multiple_of(CHECKPOINT_EVERY) {
             self.checkpoint = Some(sim.model.particles.clone());
         }
-        if self.snapshot_every > 0 && r.step % self.snapshot_every == 0 {
+        if self.snapshot_every > 0 && r.step.is_multiple_of(self.snapshot_every) {
             self.snapshot(sim, &format!("step{}", r.step));
         }
     }
