@@ -14,6 +14,7 @@ use iksph::protocol;
 use iksph::sph::kernel::KERNELS;
 use iksph::sph::particles::Phase;
 use iksph::sph::{Simulation, SolverError};
+use iksph::verify::{self, VerifyError};
 
 /// 2P-IKSPH: SPH for elastic-brittle solids with water-pressure-driven fracture.
 #[derive(Parser)]
@@ -99,7 +100,7 @@ enum SceneAction {
 
 /// Exit code for bad input (scene, arguments).
 const BAD_INPUT: u8 = 2;
-/// Exit code for a run stopped by the solver (blow-up, step limit).
+/// Exit code for a run stopped by the solver (blow-up, step limit) or a failed FEM reference.
 const SOLVER_STOPPED: u8 = 3;
 
 fn main() -> ExitCode {
@@ -126,11 +127,39 @@ fn main() -> ExitCode {
         }
         Command::Run { scene, out, set, quiet } => run(&scene, out, &set, quiet),
         Command::Verify { cases, dx, kernel, set, out, quiet } => {
-            iksph::verify::verify_command(&cases, dx, kernel, &set, &out, quiet)
+            match verify::verify_command(&cases, dx, kernel, &set, &out, quiet) {
+                Ok(run) => {
+                    let mut code = 0;
+                    for (case, e) in &run.failures {
+                        eprintln!("error: verify {case}: {e}");
+                        code = code.max(verify_exit_code(e));
+                    }
+                    ExitCode::from(code)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(verify_exit_code(&e))
+                }
+            }
         }
         Command::Converge { case, dx, set, out, quiet } => {
-            iksph::verify::converge::converge_command(&case, &dx, &set, &out, quiet)
+            match verify::converge::converge_command(&case, &dx, &set, &out, quiet) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: converge {case}: {e}");
+                    ExitCode::from(verify_exit_code(&e))
+                }
+            }
         }
+    }
+}
+
+/// The exit code of a failed verification or sweep: bad input 2, a solver (SPH or FEM) failed 3, else 1.
+fn verify_exit_code(e: &VerifyError) -> u8 {
+    match e {
+        VerifyError::Input(_) | VerifyError::Scene(_) | VerifyError::Build(_) | VerifyError::NoVenv(_) => BAD_INPUT,
+        VerifyError::Fem(_) | VerifyError::Solver(_) => SOLVER_STOPPED,
+        VerifyError::Io { .. } | VerifyError::Plot(_) => 1,
     }
 }
 
@@ -158,7 +187,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
     };
     let model = match Model::build(&scene) {
         Ok(m) => m,
-        Err(e) => return bad_input(&e),
+        Err(e) => return bad_input(&e.to_string()),
     };
     let threads = scene.solver.threads;
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {

@@ -377,7 +377,7 @@ fn overload_is_reported_as_blow_up_not_nan() {
 fn unsupported_load_is_an_error() {
     let text = block(0.25, "", [FREE, FREE, FREE, &traction([0.0, -1.0e6])]);
     let scene = Scene::from_toml(&text, &[]);
-    let model = scene.map_err(|e| e.0).and_then(|s| Model::build(&s));
+    let model = scene.map_err(|e| e.0).and_then(|s| Model::build(&s).map_err(|e| e.to_string()));
     let Ok(model) = model else { return }; // refused up front: fine
     let mut sim = Simulation::new(model);
     match protocol::run(&mut sim, &mut Silent).stages {

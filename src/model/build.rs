@@ -13,9 +13,57 @@ use crate::sph::model::Model;
 use crate::sph::particles::{Group, Particles, Phase};
 use crate::sph::stress::Stress;
 
+/// Why a scene does not build into a model; the message names the scene key at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// `solver.kernel` names no registered kernel.
+    #[error("solver.kernel = \"{name}\" is not a kernel")]
+    UnknownKernel {
+        /// The kernel name given.
+        name: String,
+    },
+    /// More regions than a particle's region index holds.
+    #[error("regions: {count} regions are more than {}", u16::MAX)]
+    TooManyRegions {
+        /// Number of regions.
+        count: usize,
+    },
+    /// A lattice point that no region covers.
+    #[error("regions: the point {point:?} lies in no region; give the first region no shape")]
+    NoRegion {
+        /// The particle centre (m).
+        point: [f64; 2],
+    },
+    /// A crack through a particle centre (its two faces are undefined there).
+    #[error(
+        "cracks[{crack}] passes through particle {particle} at {position:?}; move the crack or change domain.dx = {dx}"
+    )]
+    CrackThroughParticle {
+        /// Index of the crack.
+        crack: usize,
+        /// Index of the particle.
+        particle: usize,
+        /// The particle's position (m).
+        position: [f64; 2],
+        /// The particle spacing (m).
+        dx: f64,
+    },
+    /// The edge conditions cannot be built (the message names the `boundary` key).
+    #[error("{0}")]
+    Boundary(String),
+    /// A stage action names a region that does not exist.
+    #[error("stages[{stage}]: region = \"{region}\" is not a region")]
+    UnknownStageRegion {
+        /// Index of the stage.
+        stage: usize,
+        /// The region name given.
+        region: String,
+    },
+}
+
 impl Model {
     /// Builds the model; errors name the scene key at fault.
-    pub fn build(scene: &Scene) -> Result<Model, String> {
+    pub fn build(scene: &Scene) -> Result<Model, BuildError> {
         let d = scene.domain;
         let lattice = Lattice {
             origin: [-0.5 * d.width, -0.5 * d.height],
@@ -24,7 +72,7 @@ impl Model {
             dx: d.dx,
         };
         let kernel = kernel_by_name(&scene.solver.kernel)
-            .ok_or_else(|| format!("solver.kernel = \"{}\" is not a kernel", scene.solver.kernel))?;
+            .ok_or_else(|| BuildError::UnknownKernel { name: scene.solver.kernel.clone() })?;
         let h = scene.solver.kappa * d.dx;
         let material_names: Vec<&String> = scene.materials.keys().collect();
         let materials: Vec<Material> = scene.materials.iter().map(|(n, s)| Material::new(n, s.clone())).collect();
@@ -44,7 +92,7 @@ impl Model {
         };
         let stages = if stages.is_empty() { vec![StageSpec { name: "load".into(), actions: vec![] }] } else { stages };
         if regions.len() > u16::MAX as usize {
-            return Err(format!("regions: {} regions are more than {}", regions.len(), u16::MAX));
+            return Err(BuildError::TooManyRegions { count: regions.len() });
         }
         let mut particles = Particles::default();
         let seed = scene.fracture.as_ref().map_or(1, |f| f.seed);
@@ -52,9 +100,8 @@ impl Model {
         for j in 0..lattice.ny {
             for i in 0..lattice.nx {
                 let centre = lattice.centre(i as i64, j as i64);
-                let cell = cut_cell(&regions, &region_at, centre, d.dx).ok_or_else(|| {
-                    format!("regions: the point {centre:?} lies in no region; give the first region no shape")
-                })?;
+                let cell =
+                    cut_cell(&regions, &region_at, centre, d.dx).ok_or(BuildError::NoRegion { point: centre })?;
                 particles.push_void(cell.position, cell.region as u16, cell.volume);
                 let r = &regions[cell.region];
                 let k = particles.len() - 1;
@@ -85,15 +132,17 @@ impl Model {
         }
         for (k, c) in cracks.iter().enumerate() {
             if let Some(i) = particles.position.iter().position(|&p| distance_to_segment(p, c.a, c.b) < 1e-6 * d.dx) {
-                return Err(format!(
-                    "cracks[{k}] passes through particle {i} at {:?}; move the crack or change domain.dx = {}",
-                    particles.position[i], d.dx
-                ));
+                return Err(BuildError::CrackThroughParticle {
+                    crack: k,
+                    particle: i,
+                    position: particles.position[i],
+                    dx: d.dx,
+                });
             }
         }
         let layers = (kernel.support() * h / d.dx).ceil() as usize;
         let exact_ref = exact.as_deref().map(|f| f as &dyn Fn([f64; 2]) -> Stress);
-        let ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref)?;
+        let ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref).map_err(BuildError::Boundary)?;
         let region_names: Vec<&str> = regions.iter().map(|r| r.name.as_str()).collect();
         for (k, s) in stages.iter().enumerate() {
             for a in &s.actions {
@@ -103,7 +152,7 @@ impl Model {
                     | StageAction::Pressurize { region, .. } => region,
                 };
                 if !region_names.contains(&region.as_str()) {
-                    return Err(format!("stages[{k}]: region = \"{region}\" is not a region"));
+                    return Err(BuildError::UnknownStageRegion { stage: k, region: region.clone() });
                 }
             }
         }

@@ -7,3 +7,4 @@ pub mod heterogeneity;
 pub mod stages;
 
 pub use crate::sph::model::{ExactStress, Model};
+pub use build::BuildError;

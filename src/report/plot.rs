@@ -278,43 +278,20 @@ fn category_colour(c: u8) -> RGBColor {
     if c == 0 { CATEGORY[0] } else { CATEGORY[1 + (c as usize - 1) % (CATEGORY.len() - 1)] }
 }
 
-const VIRIDIS: [(u8, u8, u8); 11] = [
-    (0x44, 0x01, 0x54),
-    (0x48, 0x24, 0x75),
-    (0x41, 0x44, 0x87),
-    (0x35, 0x5f, 0x8d),
-    (0x2a, 0x78, 0x8e),
-    (0x21, 0x91, 0x8c),
-    (0x22, 0xa8, 0x84),
-    (0x44, 0xbf, 0x70),
-    (0x7a, 0xd1, 0x51),
-    (0xbd, 0xdf, 0x26),
-    (0xfd, 0xe7, 0x25),
-];
+/// Clamps a colour-map parameter to 0..1; a non-finite one maps to the middle.
+fn unit(t: f64) -> f64 {
+    if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.5 }
+}
 
-/// Reversed ColorBrewer RdBu: blue (negative) – near white – red (positive).
-const DIVERGING: [(u8, u8, u8); 11] = [
-    (0x05, 0x30, 0x61),
-    (0x21, 0x66, 0xac),
-    (0x43, 0x93, 0xc3),
-    (0x92, 0xc5, 0xde),
-    (0xd1, 0xe5, 0xf0),
-    (0xf7, 0xf7, 0xf7),
-    (0xfd, 0xdb, 0xc7),
-    (0xf4, 0xa5, 0x82),
-    (0xd6, 0x60, 0x4d),
-    (0xb2, 0x18, 0x2b),
-    (0x67, 0x00, 0x1f),
-];
+/// Viridis (plotters' colour map) at `t` in 0..1.
+fn viridis(t: f64) -> RGBColor {
+    ViridisRGB.get_color(unit(t))
+}
 
-fn interpolate(stops: &[(u8, u8, u8)], t: f64) -> RGBColor {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.5 };
-    let s = t * (stops.len() - 1) as f64;
-    let i = (s.floor() as usize).min(stops.len() - 2);
-    let f = s - i as f64;
-    let (a, b) = (stops[i], stops[i + 1]);
-    let mix = |p: u8, q: u8| (p as f64 + (q as f64 - p as f64) * f).round() as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+/// Reversed ColorBrewer RdBu (`colorous`) at `t` in 0..1: blue (0) – near white (0.5) – red (1).
+fn diverging(t: f64) -> RGBColor {
+    let c = colorous::RED_BLUE.eval_continuous(1.0 - unit(t));
+    RGBColor(c.r, c.g, c.b)
 }
 
 /// Maps values of a range `lo..hi` to colours.
@@ -328,11 +305,11 @@ struct ColourScale {
 impl ColourScale {
     fn colour(&self, v: f64) -> RGBColor {
         match self.map {
-            ColourMap::Viridis => interpolate(&VIRIDIS, (v - self.lo) / (self.hi - self.lo)),
+            ColourMap::Viridis => viridis((v - self.lo) / (self.hi - self.lo)),
             ColourMap::Diverging => {
                 let m = self.lo.abs().max(self.hi.abs());
                 let v = v.clamp(self.lo, self.hi);
-                interpolate(&DIVERGING, 0.5 + 0.5 * v / m)
+                diverging(0.5 + 0.5 * v / m)
             }
         }
     }
@@ -1470,6 +1447,17 @@ mod tests {
     }
 
     #[test]
+    fn colour_maps_run_from_end_to_end() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(254, 232, 37));
+        let (lo, mid, hi) = (diverging(0.0), diverging(0.5), diverging(1.0));
+        assert!(lo.2 > lo.0 + 50, "negative end is blue: {lo:?}");
+        assert!(hi.0 > hi.2 + 50, "positive end is red: {hi:?}");
+        assert!(mid.0 > 230 && mid.1 > 230 && mid.2 > 230, "middle is near white: {mid:?}");
+        assert_eq!(viridis(f64::NAN), viridis(0.5));
+    }
+
+    #[test]
     fn scatter_map_renders_both_colour_maps() {
         let pts = grid(20);
         let vals: Vec<f64> = pts.iter().map(|p| (p[0] - 1.0) * 50.0).collect();
@@ -1486,11 +1474,11 @@ mod tests {
             assert!(title_ink(&buf, w) > 20, "title text drawn");
             assert!(colours(&buf).len() > 50, "many colours in a colour map plot");
             let ends = match map {
-                ColourMap::Viridis => [VIRIDIS[0], VIRIDIS[10]],
-                ColourMap::Diverging => [DIVERGING[0], DIVERGING[10]],
+                ColourMap::Viridis => [viridis(0.0), viridis(1.0)],
+                ColourMap::Diverging => [diverging(0.0), diverging(1.0)],
             };
-            for (r, g, b) in ends {
-                assert!(has_colour_near(&buf, RGBColor(r, g, b), 3));
+            for c in ends {
+                assert!(has_colour_near(&buf, c, 3));
             }
             assert!(dark_pixels(&buf) > 2000);
         }

@@ -19,14 +19,15 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::ExitCode;
 
 use serde::Serialize;
 
+use crate::report::html::markdown_to_html;
 use crate::report::plot::{self, Series};
 use crate::sph::kernel::KERNELS;
+use crate::verify::error::{csv_err, io_err};
 use crate::verify::probes;
-use crate::verify::{self, VerifyOptions};
+use crate::verify::{self, VerifyError, VerifyOptions, pct};
 
 /// Error targets for "the fastest setting that reaches".
 pub const TARGETS: &[f64] = &[0.01, 0.02, 0.05];
@@ -184,38 +185,50 @@ pub fn pareto_front(rows: &[SweepRow]) -> Vec<usize> {
         .collect()
 }
 
-fn csv_table(rows: &[SweepRow]) -> String {
-    let mut s = String::from(
-        "sweep,dx,particles,kernel,correction,kappa,cfl,tolerance,steps,wall_s,peak_mib,tensor_rel_l2,s1_rel_l2,s3_rel_l2,crack_opening_rel_error,failure\n",
-    );
+/// Writes `converge.csv`, one row per run.
+fn write_csv_table(path: &Path, rows: &[SweepRow]) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_path(path)?;
+    w.write_record([
+        "sweep",
+        "dx",
+        "particles",
+        "kernel",
+        "correction",
+        "kappa",
+        "cfl",
+        "tolerance",
+        "steps",
+        "wall_s",
+        "peak_mib",
+        "tensor_rel_l2",
+        "s1_rel_l2",
+        "s3_rel_l2",
+        "crack_opening_rel_error",
+        "failure",
+    ])?;
     for r in rows {
         let st = &r.setting;
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{},{:e},{},{:.3},{:.1},{},{},{},{},\"{}\"",
-            st.sweep,
-            st.dx,
-            r.particles,
-            st.kernel,
-            st.correction,
-            st.kappa,
-            st.cfl,
-            st.tolerance,
-            r.steps,
-            r.wall_s,
-            r.peak_mib,
-            r.tensor_rel_l2,
-            r.s1_rel_l2,
-            r.s3_rel_l2,
-            r.crack_opening_rel_error.map_or("".into(), |v| v.to_string()),
-            r.failure.clone().unwrap_or_default().replace('"', "'")
-        );
+        w.write_record([
+            st.sweep.clone(),
+            st.dx.to_string(),
+            r.particles.to_string(),
+            st.kernel.clone(),
+            st.correction.to_string(),
+            st.kappa.to_string(),
+            st.cfl.to_string(),
+            format!("{:e}", st.tolerance),
+            r.steps.to_string(),
+            format!("{:.3}", r.wall_s),
+            format!("{:.1}", r.peak_mib),
+            r.tensor_rel_l2.to_string(),
+            r.s1_rel_l2.to_string(),
+            r.s3_rel_l2.to_string(),
+            r.crack_opening_rel_error.map_or(String::new(), |v| v.to_string()),
+            r.failure.clone().unwrap_or_default(),
+        ])?;
     }
-    s
-}
-
-fn pct(v: f64) -> String {
-    if v.is_finite() { format!("{:.2} %", 100.0 * v) } else { "–".into() }
+    w.flush()?;
+    Ok(())
 }
 
 /// Runs the sweep and writes the table, plots and report; returns the rows.
@@ -225,15 +238,15 @@ pub fn run_sweep(
     overrides: &[String],
     out: &Path,
     quiet: bool,
-) -> Result<Vec<SweepRow>, verify::VerifyError> {
+) -> Result<Vec<SweepRow>, VerifyError> {
     if levels.len() < 4 {
-        return Err(verify::VerifyError::Input(format!("converge needs at least 4 dx levels, got {}", levels.len())));
+        return Err(VerifyError::Input(format!("converge needs at least 4 dx levels, got {}", levels.len())));
     }
     let base_opts = VerifyOptions { overrides: overrides.to_vec(), quiet, ..Default::default() };
     let scene = verify::case_scene(case, &base_opts)?;
-    let probe_list = probes::read_csv(&probes::reference_path(case)).map_err(verify::VerifyError::Input)?;
+    let probe_list = probes::read_csv(&probes::reference_path(case)).map_err(VerifyError::Input)?;
     let points: Vec<(String, [f64; 2])> = probe_list.iter().map(|p| (p.id.clone(), [p.x, p.y])).collect();
-    std::fs::create_dir_all(out).map_err(|e| verify::VerifyError::Io(format!("{}: {e}", out.display())))?;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
     if !quiet {
         eprintln!("converge {case}: FEM reference (once) ...");
     }
@@ -299,19 +312,15 @@ pub fn run_sweep(
         }
         rows.push(row);
         // keep partial results on disk
-        let _ = std::fs::write(out.join("converge.csv"), csv_table(&rows));
+        let _ = write_csv_table(&out.join("converge.csv"), &rows);
     }
     write_outputs(case, out, &rows, fem.wall_s)?;
     Ok(rows)
 }
 
-fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> Result<(), verify::VerifyError> {
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |e: std::io::Error| verify::VerifyError::Io(format!("{}: {e}", p.display()))
-    };
+fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> Result<(), VerifyError> {
     let p = out.join("converge.csv");
-    std::fs::write(&p, csv_table(rows)).map_err(io(&p))?;
+    write_csv_table(&p, rows).map_err(csv_err(&p))?;
     let res: Vec<&SweepRow> = rows.iter().filter(|r| r.setting.sweep == "resolution" && r.failure.is_none()).collect();
     let dxs: Vec<f64> = res.iter().map(|r| r.setting.dx).collect();
     let e_t: Vec<f64> = res.iter().map(|r| r.tensor_rel_l2).collect();
@@ -320,7 +329,6 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
     let t: Vec<f64> = res.iter().map(|r| r.wall_s).collect();
     let order = plot::fitted_order(&dxs, &e_t);
     let mut figs = Vec::new();
-    let perr = |e: plot::PlotError| verify::VerifyError::Io(e.to_string());
     if res.len() >= 2 {
         plot::loglog(
             &out.join("error-vs-dx.png"),
@@ -329,8 +337,7 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
             "relative L2 error (regular probes)",
             &[Series::points("tensor", &dxs, &e_t), Series::points("σ1", &dxs, &e_1), Series::points("σ3", &dxs, &e_3)],
             true,
-        )
-        .map_err(perr)?;
+        )?;
         figs.push("error-vs-dx.png");
         plot::loglog(
             &out.join("error-vs-time.png"),
@@ -339,8 +346,7 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
             "tensor relative L2 error",
             &[Series::line_points("resolution series", &t, &e_t)],
             false,
-        )
-        .map_err(perr)?;
+        )?;
         figs.push("error-vs-time.png");
     }
     let sweeps = ["resolution", "kernel", "correction", "kappa", "cfl", "tolerance"];
@@ -368,8 +374,7 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
             "tensor relative L2 error",
             &series,
             false,
-        )
-        .map_err(perr)?;
+        )?;
         figs.push("pareto.png");
     }
     let mut md = format!(
@@ -428,58 +433,45 @@ fn write_outputs(case: &str, out: &Path, rows: &[SweepRow], fem_wall_s: f64) -> 
         let _ = writeln!(md, "![{f}]({f})\n");
     }
     let p = out.join("converge.md");
-    std::fs::write(&p, &md).map_err(io(&p))?;
-    let mut html = String::from(
-        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>iksph converge</title></head><body><pre>\n",
-    );
-    html.push_str(&md.replace('&', "&amp;").replace('<', "&lt;"));
-    html.push_str("</pre>\n");
-    for f in &figs {
-        let _ = writeln!(html, "<p><img src=\"{f}\" style=\"max-width:100%\"></p>");
-    }
-    html.push_str("</body></html>\n");
+    std::fs::write(&p, &md).map_err(io_err(&p))?;
     let p = out.join("index.html");
-    std::fs::write(&p, html).map_err(io(&p))?;
+    std::fs::write(&p, markdown_to_html(&format!("iksph converge {case}"), &md)).map_err(io_err(&p))?;
     let fastest: Vec<serde_json::Value> =
         TARGETS.iter().map(|&t| serde_json::json!({"target": t, "fastest": fastest_reaching(rows, t)})).collect();
     let v = serde_json::json!({"case": case, "fem_wall_s": fem_wall_s, "fitted_order": order, "runs": rows, "fastest": fastest, "pareto_front": front});
     let p = out.join("converge.json");
-    std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json") + "\n").map_err(io(&p))?;
+    std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json") + "\n").map_err(io_err(&p))?;
     Ok(())
 }
 
 /// `iksph converge CASE [--dx DX ...] [--set KEY=VALUE ...] [--out DIR]`
-/// (`dxs` empty: [`default_levels`]). Exit 0 when the sweep ran (failed runs are rows
-/// of the table), 2 on bad input or a missing venv, 3 when the FEM failed.
-pub fn converge_command(case: &str, dxs: &[f64], overrides: &[String], out: &Path, quiet: bool) -> ExitCode {
+/// (`dxs` empty: [`default_levels`]): the rows of the sweep (failed runs are rows of the
+/// table), or why the sweep could not run (bad input, missing venv, the FEM failed).
+pub fn converge_command(
+    case: &str,
+    dxs: &[f64],
+    overrides: &[String],
+    out: &Path,
+    quiet: bool,
+) -> Result<Vec<SweepRow>, VerifyError> {
     let levels = if dxs.is_empty() { default_levels(case) } else { dxs.to_vec() };
-    match run_sweep(case, &levels, overrides, out, quiet) {
-        Ok(rows) => {
-            if !quiet {
-                for &t in TARGETS {
-                    match fastest_reaching(&rows, t) {
-                        Some(r) => eprintln!(
-                            "fastest to {}: {} ({} in {:.1} s)",
-                            pct(t),
-                            r.setting.label(),
-                            pct(r.tensor_rel_l2),
-                            r.wall_s
-                        ),
-                        None => eprintln!("fastest to {}: none of the runs", pct(t)),
-                    }
-                }
-                eprintln!("report: {}", out.join("index.html").display());
+    let rows = run_sweep(case, &levels, overrides, out, quiet)?;
+    if !quiet {
+        for &t in TARGETS {
+            match fastest_reaching(&rows, t) {
+                Some(r) => eprintln!(
+                    "fastest to {}: {} ({} in {:.1} s)",
+                    pct(t),
+                    r.setting.label(),
+                    pct(r.tensor_rel_l2),
+                    r.wall_s
+                ),
+                None => eprintln!("fastest to {}: none of the runs", pct(t)),
             }
-            ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: converge {case}: {e}");
-            ExitCode::from(match e {
-                verify::VerifyError::Input(_) | verify::VerifyError::NoVenv(_) => 2,
-                _ => 3,
-            })
-        }
+        eprintln!("report: {}", out.join("index.html").display());
     }
+    Ok(rows)
 }
 
 #[cfg(test)]
