@@ -279,7 +279,8 @@ pub enum Mode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
-    /// Kernel name (see `iksph kernels`): cubic-spline, wendland-c2, quintic-spline.
+    /// Kernel name (see `iksph kernels`): cubic-spline, wendland-c2, quintic-spline; checked
+    /// against the kernel registry when the model is built.
     pub kernel: String,
     /// Smoothing length over spacing κ = h/dx (the paper uses 1).
     pub kappa: f64,
@@ -354,13 +355,6 @@ impl Default for SolverSettings {
 
 impl SolverSettings {
     fn check(&self) -> Result<(), String> {
-        if crate::sph::kernel::kernel_by_name(&self.kernel).is_none() {
-            return Err(format!(
-                "solver.kernel = \"{}\" is not a kernel; known: {}",
-                self.kernel,
-                crate::sph::kernel::kernel_names().join(", ")
-            ));
-        }
         let positive = [("kappa", self.kappa), ("cfl", self.cfl), ("tolerance", self.tolerance)];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -641,7 +635,6 @@ top = { type = "traction", traction = [0, -1e6] }
         assert!(bad("domain.dx=-0.1").contains("domain.dx = -0.1"));
         assert!(bad("domain.dx=0.3").contains("domain.dx = 0.3"));
         assert!(bad("materials.block.E=0").contains("materials.block.E = 0"));
-        assert!(bad("solver.kernel=gauss").contains("solver.kernel = \"gauss\""));
         let unknown = bad("solver.kapa=1.0");
         assert!(unknown.contains("kapa"), "{unknown}");
     }

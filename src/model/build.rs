@@ -7,7 +7,7 @@ use super::heterogeneity::draw_properties;
 use crate::config::{RegionSpec, Scene, StageAction, StageSpec};
 use crate::geometry::distance_to_segment;
 use crate::sph::boundary::{Lattice, build_ghosts};
-use crate::sph::kernel::kernel_by_name;
+use crate::sph::kernel::{kernel_by_name, kernel_names};
 use crate::sph::material::Material;
 use crate::sph::model::Model;
 use crate::sph::particles::{Group, Particles, Phase};
@@ -17,7 +17,7 @@ use crate::sph::stress::Stress;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BuildError {
     /// `solver.kernel` names no registered kernel.
-    #[error("solver.kernel = \"{name}\" is not a kernel")]
+    #[error("solver.kernel = \"{name}\" is not a kernel; known: {}", kernel_names().join(", "))]
     UnknownKernel {
         /// The kernel name given.
         name: String,
@@ -236,4 +236,18 @@ fn cut_cell(
         cy += centroid[r][1];
     }
     Some(CellParticle { region, position: [cx / solid as f64, cy / solid as f64], volume: fraction * dx * dx })
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::Scene;
+    use crate::config::builtin::scene_text;
+    use crate::sph::Model;
+
+    #[test]
+    fn an_unknown_kernel_is_named_with_the_known_ones() {
+        let scene = Scene::from_toml(scene_text("patch-test").unwrap(), &["solver.kernel=gauss".into()]).unwrap();
+        let e = Model::build(&scene).err().expect("gauss is no kernel").to_string();
+        assert!(e.contains("solver.kernel = \"gauss\"") && e.contains("cubic-spline"), "{e}");
+    }
 }

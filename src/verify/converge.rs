@@ -22,6 +22,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::model::Model;
 use crate::report::html::markdown_to_html;
 use crate::report::plot::{self, Series};
 use crate::sph::kernel::KERNELS;
@@ -244,6 +245,7 @@ pub fn run_sweep(
     }
     let base_opts = VerifyOptions { overrides: overrides.to_vec(), quiet, ..Default::default() };
     let scene = verify::case_scene(case, &base_opts)?;
+    Model::build(&scene)?;
     let probe_list = probes::read_csv(&probes::reference_path(case)).map_err(VerifyError::Input)?;
     let points: Vec<(String, [f64; 2])> = probe_list.iter().map(|p| (p.id.clone(), [p.x, p.y])).collect();
     std::fs::create_dir_all(out).map_err(io_err(out))?;
@@ -276,7 +278,7 @@ pub fn run_sweep(
         }
         reset_peak_memory();
         let particles = ((sc.domain.width / sc.domain.dx).round() * (sc.domain.height / sc.domain.dx).round()) as usize;
-        let row = match verify::run_sph(&sc, !quiet) {
+        let row = match Model::build(&sc).map_err(VerifyError::from).and_then(|m| verify::run_sph(m, !quiet)) {
             Ok(state) => {
                 let cmp = verify::compare(&state, &fem, &probe_list);
                 let m = verify::case_metrics(case, &state, &fem, &cmp);

@@ -55,6 +55,7 @@ pub use sph_state::{SphInterpolator, SphState, run_sph};
 
 use crate::config::builtin;
 use crate::config::{CaseSpec, Scene};
+use crate::model::Model;
 use error::io_err;
 
 /// The cases `iksph verify` runs without arguments: the two that the project must cross-check.
@@ -165,10 +166,12 @@ pub fn run_case(case: &str, opts: &VerifyOptions, dir: &Path) -> Result<CaseResu
             eprintln!("verify {case}: {m}");
         }
     };
+    // the SPH model first: a scene that does not build is bad input before any FEM time is spent
+    let model = Model::build(&scene)?;
     say("FEM reference ...");
     let fem = solve_fem(&scene, &points, dir)?;
     say(&format!("FEM done in {:.1} s; SPH dx = {} ({}) ...", fem.wall_s, scene.domain.dx, scene.solver.kernel));
-    let sph = run_sph(&scene, !opts.quiet)?;
+    let sph = run_sph(model, !opts.quiet)?;
     say(&format!("SPH done: {} steps in {:.1} s", sph.steps, sph.wall_s));
     let comparison = compare(&sph, &fem, &probe_list);
     let metrics = case_metrics(case, &sph, &fem, &comparison);

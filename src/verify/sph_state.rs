@@ -74,9 +74,9 @@ impl crate::protocol::Observer for Progress {
 }
 
 /// Runs the SPH scene to equilibrium (all stages); `progress` prints on stderr.
-pub fn run_sph(scene: &Scene, progress: bool) -> Result<SphState, VerifyError> {
+pub fn run_sph(model: Model, progress: bool) -> Result<SphState, VerifyError> {
     let started = Instant::now();
-    let model = Model::build(scene)?;
+    let scene = &model.scene;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(scene.solver.threads)
         .build()
