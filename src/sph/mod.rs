@@ -1,10 +1,14 @@
 //! The SPH discretisation: kernels, neighbour search, the particle state, the
-//! materials and constitutive update, ghost boundaries, the failure criterion, the
-//! discrete model and the [`Simulation`] that evaluates and advances it.
+//! materials and constitutive update, the corrected gradient, one module per force
+//! term, ghost boundaries, the failure criterion, the discrete model and the
+//! [`Simulation`] that evaluates and advances it.
 
 pub mod boundary;
+pub mod constitutive;
 pub mod error;
 pub mod failure;
+pub mod forces;
+pub mod gradient;
 pub mod kernel;
 pub mod material;
 pub mod model;
@@ -12,6 +16,7 @@ pub mod neighbours;
 pub mod particles;
 pub mod simulation;
 pub mod stress;
+pub mod tensor2;
 
 pub use error::SolverError;
 pub use model::Model;

@@ -218,3 +218,18 @@ impl Particles {
         self.stress[i] = carried;
     }
 }
+
+/// A particle or ghost as its neighbours see it during one step.
+#[derive(Debug, Clone, Copy)]
+pub struct PointState {
+    /// Whether it is a solid (else a stress carrier).
+    pub solid: bool,
+    /// Velocity (m/s).
+    pub velocity: [f64; 2],
+    /// Stress (Pa).
+    pub stress: Stress,
+    /// Volume (m²) in the kernel configuration.
+    pub volume: f64,
+    /// Density (kg/m³); zero for carrier ghosts.
+    pub density: f64,
+}

@@ -1,5 +1,5 @@
-//! The plane-strain stress tensor and the hypoelastic stress update
-//! (paper eqs. 3, 5–7): σ = −p I + τ with a Jaumann-rate deviatoric stress τ.
+//! The plane-strain stress tensor σ = −p I + τ (paper eq. 3), tension positive; its
+//! update in time is in [`crate::sph::constitutive`].
 
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +32,7 @@ impl Stress {
     }
 
     /// Componentwise sum.
+    #[expect(clippy::should_implement_trait, reason = "a by-value method used throughout the solver")]
     pub fn add(self, o: Stress) -> Stress {
         Stress { xx: self.xx + o.xx, yy: self.yy + o.yy, xy: self.xy + o.xy, zz: self.zz + o.zz }
     }
@@ -90,30 +91,6 @@ impl Stress {
     }
 }
 
-/// Rate of the deviatoric stress by the Jaumann-rate hypoelastic law (paper eqs. 5–7)
-/// in plane strain (ε̇_zz = 0, so τ_zz evolves with −2G ε̇_v/3).
-/// `grad_v[a][b]` = ∂v_a/∂x_b; with `with_spin` false the rotation terms τΩᵀ + Ωτ are
-/// left out (small-strain kinematics); returns dτ/dt.
-pub fn deviatoric_stress_rate(tau: &Stress, grad_v: [[f64; 2]; 2], shear_modulus: f64, with_spin: bool) -> Stress {
-    let exx = grad_v[0][0];
-    let eyy = grad_v[1][1];
-    let exy = 0.5 * (grad_v[0][1] + grad_v[1][0]);
-    let spin = if with_spin { 0.5 * (grad_v[0][1] - grad_v[1][0]) } else { 0.0 };
-    let ev = exx + eyy;
-    let g2 = 2.0 * shear_modulus;
-    Stress {
-        xx: g2 * (exx - ev / 3.0) + 2.0 * spin * tau.xy,
-        yy: g2 * (eyy - ev / 3.0) - 2.0 * spin * tau.xy,
-        xy: g2 * exy + spin * (tau.yy - tau.xx),
-        zz: g2 * (-ev / 3.0),
-    }
-}
-
-/// Strain-rate power σ:ε̇ per unit volume (W/m³), for the energy equation.
-pub fn stress_power(sigma: &Stress, grad_v: [[f64; 2]; 2]) -> f64 {
-    sigma.xx * grad_v[0][0] + sigma.yy * grad_v[1][1] + sigma.xy * (grad_v[0][1] + grad_v[1][0])
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,31 +104,6 @@ mod tests {
         let p = s.principal_3d();
         assert!(p[0] >= p[1] && p[1] >= p[2]);
         assert_eq!(p[1], -2.5);
-    }
-
-    #[test]
-    fn uniaxial_strain_rate_gives_plane_strain_hooke() {
-        // constant ε̇_xx for unit time from zero stress: σ = λ ε I + 2G ε on xx, zz = λ ε
-        let (e, nu) = (10e9, 0.25);
-        let g = e / (2.0 * (1.0 + nu));
-        let k = e / (3.0 * (1.0 - 2.0 * nu));
-        let lambda = k - 2.0 / 3.0 * g;
-        let eps = 1e-4;
-        let tau = deviatoric_stress_rate(&Stress::ZERO, [[eps, 0.0], [0.0, 0.0]], g, true);
-        let p = -k * eps;
-        let sigma = tau.add(Stress::pressure(p));
-        assert!((sigma.xx - (lambda + 2.0 * g) * eps).abs() < 1e-3);
-        assert!((sigma.yy - lambda * eps).abs() < 1e-3);
-        assert!((sigma.zz - lambda * eps).abs() < 1e-3);
-    }
-
-    #[test]
-    fn rigid_rotation_rotates_the_deviator() {
-        // dτ/dt under pure spin keeps the invariants: d/dt (τ:τ) = 0
-        let tau = Stress::new(2.0, -1.0, 0.5, -1.0);
-        let rate = deviatoric_stress_rate(&tau, [[0.0, 0.3], [-0.3, 0.0]], 1.0, true);
-        let d = tau.xx * rate.xx + tau.yy * rate.yy + 2.0 * tau.xy * rate.xy + tau.zz * rate.zz;
-        assert!(d.abs() < 1e-12);
     }
 
     #[test]
