@@ -225,7 +225,8 @@ fn cut_cell(
     }
     let solid: usize = (0..regions.len()).filter(|&r| regions[r].material.is_some()).map(|r| counts[r]).sum();
     let fraction = solid as f64 / (n * n) as f64;
-    if fraction >= 1.0 || fraction < MIN_SOLID_FRACTION {
+    // a count ratio, never NaN
+    if !(MIN_SOLID_FRACTION..1.0).contains(&fraction) {
         let region = (0..regions.len()).max_by_key(|&r| (counts[r], r)).unwrap_or(full.region);
         return Some(CellParticle { region, ..full });
     }
