@@ -1,38 +1,10 @@
-//! Heterogeneity of the lining (paper eq. 16, cases.md 'Heterogeneity'): Weibull
-//! draws per particle from a counter-based generator, so that a draw depends on
-//! (seed, particle, quantity) only and not on thread order.
+//! Heterogeneity of the lining (paper eq. 16, cases.md 'Heterogeneity'): per-particle Weibull draws from a counter-based generator.
 
 use crate::sph::material::Material;
 use crate::sph::particles::{Particles, Strength};
 
-/// Gamma function Γ(x) for x > 0 (Lanczos, g = 7, 9 terms; relative error < 1e-13).
-pub fn gamma(x: f64) -> f64 {
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma(1.0 - x));
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + G + 0.5;
-    for (k, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + k as f64);
-    }
-    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
-}
-
-/// SplitMix64: the 64-bit mixing function of a counter-based generator, so that a
-/// particle's draw depends only on (seed, particle, quantity) and not on thread order.
+/// SplitMix64 mixing step, kept by hand: a counter-based hash makes a draw depend only on
+/// (seed, particle, quantity), independent of thread order and of any crate's stream layout.
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -52,7 +24,7 @@ pub fn weibull(mean: f64, shape: f64, u: f64) -> f64 {
     if shape.is_infinite() {
         return mean;
     }
-    let scale = mean / gamma(1.0 + 1.0 / shape);
+    let scale = mean / libm::tgamma(1.0 + 1.0 / shape);
     scale * (-(1.0 - u).ln()).powf(1.0 / shape)
 }
 
@@ -91,6 +63,7 @@ pub fn draw_properties(particles: &mut Particles, i: usize, material: &Material,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use libm::tgamma as gamma;
 
     #[test]
     fn gamma_matches_known_values() {

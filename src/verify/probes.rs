@@ -19,90 +19,22 @@
 //! interface, the hole edge, the crack face) sit [`FACE_OFFSET`] inside the solid
 //! they belong to, so that both solvers put them in the same region.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+pub use crate::cases::crack_block::TIP_EXCLUSION;
+use crate::cases::probes::ProbeBuilder;
+pub use crate::cases::probes::{FACE_OFFSET, Probe, ProbeKind, singular_points};
 use crate::config::CaseSpec;
 use crate::config::Scene;
 use crate::config::builtin;
 use crate::geometry::HorseshoeGeometry;
 
-/// Distance (m) by which a probe "on" a face is moved into its solid; for the crack block
-/// the along-crack probes sit 0.01 a above the face instead.
-pub const FACE_OFFSET: f64 = 1e-4;
-
-/// Exclusion radius around a crack tip, in units of the crack half-length a:
-/// probes closer than 0.5 a to a tip are `singular`. The FEM reference is validated
-/// from 0.5 a on (fenics_ref/README.md: no quarter-point elements), and at the CI
-/// spacing (dx = a/5) the SPH kernel support (2.6 dx) reaches the tip from there.
-pub const TIP_EXCLUSION: f64 = 0.5;
-
 /// The cases that have probe sets.
 pub const CASES: &[&str] = &["crack-block", "lined-tunnel", "lined-circular", "kirsch"];
-
-/// How a probe enters the metrics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ProbeKind {
-    /// In the error norms of its set.
-    Regular,
-    /// Within the exclusion radius of a singular point: reported separately.
-    Singular,
-    /// A named point, reported on its own.
-    Named,
-}
-
-impl ProbeKind {
-    /// The CSV spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            ProbeKind::Regular => "regular",
-            ProbeKind::Singular => "singular",
-            ProbeKind::Named => "named",
-        }
-    }
-
-    fn parse(s: &str) -> Option<Self> {
-        match s {
-            "regular" => Some(ProbeKind::Regular),
-            "singular" => Some(ProbeKind::Singular),
-            "named" => Some(ProbeKind::Named),
-            _ => None,
-        }
-    }
-}
-
-/// One probe point.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Probe {
-    /// Unique id (the name for named probes).
-    pub id: String,
-    /// Position (m).
-    pub x: f64,
-    /// Position (m).
-    pub y: f64,
-    /// The set (line, arc, grid) it belongs to.
-    pub set: String,
-    /// Regular, singular or named.
-    pub kind: ProbeKind,
-    /// Region by the exact geometry: rock, lining or block.
-    pub region: String,
-    /// Coordinate along the set (plot abscissa).
-    pub s: f64,
-    /// Meaning and unit of `s`.
-    pub s_label: String,
-}
 
 /// Where the probe file of a case lives in the repository.
 pub fn reference_path(case: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("reference").join("probes").join(format!("{case}.csv"))
-}
-
-/// The singular points of a scene's case (crack tips) and the exclusion radius around them.
-pub fn singular_points(case: &CaseSpec) -> Option<(Vec<[f64; 2]>, f64)> {
-    match *case {
-        CaseSpec::CrackBlock { crack_half_length: a, .. } => Some((vec![[-a, 0.0], [a, 0.0]], TIP_EXCLUSION * a)),
-        _ => None,
-    }
 }
 
 /// Region of a point by the exact geometry of the case: "rock", "lining", "block"
@@ -153,223 +85,13 @@ pub fn region_of(scene: &Scene, p: [f64; 2]) -> &'static str {
     }
 }
 
-struct Builder<'a> {
-    scene: &'a Scene,
-    probes: Vec<Probe>,
-    singular: Option<(Vec<[f64; 2]>, f64)>,
-}
-
-impl Builder<'_> {
-    fn push(&mut self, id: String, p: [f64; 2], set: &str, kind: ProbeKind, s: f64, s_label: &str) {
-        let region = region_of(self.scene, p);
-        if region == "outside" {
-            return;
-        }
-        let kind = match (&self.singular, kind) {
-            (Some((pts, r)), ProbeKind::Regular) if pts.iter().any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < *r) => {
-                ProbeKind::Singular
-            }
-            _ => kind,
-        };
-        self.probes.push(Probe {
-            id,
-            x: p[0],
-            y: p[1],
-            set: set.into(),
-            kind,
-            region: region.into(),
-            s,
-            s_label: s_label.into(),
-        });
-    }
-
-    fn line(&mut self, set: &str, s_label: &str, points: impl IntoIterator<Item = (f64, [f64; 2])>) {
-        for (k, (s, p)) in points.into_iter().enumerate() {
-            self.push(format!("{set}-{k:03}"), p, set, ProbeKind::Regular, s, s_label);
-        }
-    }
-
-    fn named(&mut self, name: &str, p: [f64; 2]) {
-        self.push(name.into(), p, "named", ProbeKind::Named, 0.0, "-");
-    }
-
-    fn grid(&mut self, half: f64, step: f64) {
-        let n = (2.0 * half / step).round() as i64;
-        let mut k = 0;
-        for j in 0..=n {
-            for i in 0..=n {
-                let p = [-half + i as f64 * step, -half + j as f64 * step];
-                self.push(format!("grid-{k:04}"), p, "grid", ProbeKind::Regular, k as f64, "grid index");
-                k += 1;
-            }
-        }
-    }
-}
-
-fn polar(r: f64, theta_deg: f64) -> [f64; 2] {
-    let t = theta_deg.to_radians();
-    [r * t.cos(), r * t.sin()]
-}
-
-/// Point where the ray from `c` at angle ψ (from straight up, positive towards +x) leaves the outline.
-fn outline_point(h: &HorseshoeGeometry, c: [f64; 2], psi_deg: f64) -> [f64; 2] {
-    let t = psi_deg.to_radians();
-    let d = [t.sin(), t.cos()];
-    let at = |s: f64| [c[0] + s * d[0], c[1] + s * d[1]];
-    let (mut lo, mut hi) = (0.0, 2.0 * (h.span + h.height));
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if h.signed_distance(at(mid)) < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    at(0.5 * (lo + hi))
-}
-
 /// The probes of a scene's case (its geometry and loads decide where).
 pub fn generate_for(scene: &Scene) -> Result<Vec<Probe>, String> {
     let case = scene.case.as_ref().ok_or_else(|| format!("scene \"{}\" has no [case]: no probe sets", scene.name))?;
-    let mut b = Builder { scene, probes: Vec::new(), singular: singular_points(case) };
-    let f = FACE_OFFSET;
-    match *case {
-        CaseSpec::CrackBlock { crack_half_length: a, .. } => {
-            let half = 0.5 * scene.domain.width.min(scene.domain.height);
-            let edge = half - 0.001;
-            let ahead = [0.025, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0];
-            let mut pts: Vec<(f64, [f64; 2])> =
-                ahead.iter().map(|r| a + r * a).filter(|&x| x < edge).map(|x| (x, [x, 0.0])).collect();
-            pts.push((edge, [edge, 0.0]));
-            b.line("ahead-of-tip", "x (m), y = 0", pts);
-            let ys = [0.025, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0];
-            let mut through: Vec<f64> = ys.iter().map(|r| r * a).filter(|&y| y < edge).collect();
-            through.push(edge);
-            let mut both: Vec<f64> = through.iter().rev().map(|y| -y).chain(through.iter().copied()).collect();
-            both.dedup();
-            b.line("through-tip", "y (m), x = a", both.iter().map(|&y| (y, [a, y])));
-            let face = 0.01 * a;
-            let xs = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99];
-            b.line("along-crack", "x (m), y = 0.01 a above the crack face", xs.iter().map(|r| (r * a, [r * a, face])));
-            let mut up: Vec<f64> = [0.01, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 4.0]
-                .iter()
-                .map(|r| r * a)
-                .filter(|&y| y < edge)
-                .collect();
-            up.push(edge);
-            b.line("centre-line", "y (m), x = 0", up.iter().map(|&y| (y, [0.0, y])));
-            let rr = 0.75 * a;
-            let thetas: Vec<f64> = (-17..=17).map(|k| 10.0 * k as f64).collect();
-            b.line(
-                "tip-arc",
-                "angle about the tip (deg), r = 0.75 a",
-                thetas.iter().map(|&t| {
-                    let q = polar(rr, t);
-                    (t, [a + q[0], q[1]])
-                }),
-            );
-            let step = 0.05 * 2.0 * half;
-            b.grid(half - 0.5 * step, step);
-            b.named("crack-centre-face", [0.0, face]);
-            b.named("ahead-1.5a", [1.5 * a, 0.0]);
-            b.named("ahead-2a", [2.0 * a, 0.0]);
-            b.named("above-centre-a", [0.0, a]);
-            b.named("right-edge-mid", [edge, 0.0]);
-            b.named("top-edge-mid", [0.0, edge]);
-        }
-        CaseSpec::LinedTunnel { span, height, lining_thickness: t, .. } => {
-            let outer = HorseshoeGeometry::new([0.0, 0.0], span, height, 0.0);
-            let c = outer.springline();
-            let across = |psi: f64, s: f64| {
-                let q = outline_point(&outer, c, psi);
-                let n = outer.outward_normal(q);
-                [q[0] + s * n[0], q[1] + s * n[1]]
-            };
-            let mut offsets: Vec<f64> = (0..=6).map(|k| -t + k as f64 * t / 6.0).collect();
-            offsets[0] = -t + f;
-            offsets[6] = -f;
-            offsets.extend([1e-3, 0.1, 0.2, 0.4, 0.6, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0]);
-            for (zone, psi) in
-                [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)]
-            {
-                let set = format!("across-{zone}");
-                b.line(
-                    &set,
-                    "distance from the excavation outline along its outward normal (m)",
-                    offsets.iter().map(|&s| (s, across(psi, s))),
-                );
-            }
-            let psis: Vec<f64> = (-35..=36).map(|k| 5.0 * k as f64).collect();
-            b.line(
-                "lining-mid",
-                "psi (deg) about the springline centre",
-                psis.iter().map(|&p| (p, across(p, -0.5 * t))),
-            );
-            let psis10: Vec<f64> = (-17..=18).map(|k| 10.0 * k as f64).collect();
-            b.line("rock-arc-1m", "psi (deg), 1 m outside the excavation", psis10.iter().map(|&p| (p, across(p, 1.0))));
-            b.line("rock-arc-3m", "psi (deg), 3 m outside the excavation", psis10.iter().map(|&p| (p, across(p, 3.0))));
-            b.grid(15.0, 1.5);
-            for (zone, psi) in
-                [("vault", 0.0), ("haunch", 50.0), ("arch-foot", 90.0), ("wall", 130.0), ("invert", 180.0)]
-            {
-                b.named(&format!("{zone}-inner"), across(psi, -t + f));
-                b.named(&format!("{zone}-outer"), across(psi, -f));
-            }
-            b.named("vault-rock", across(0.0, 1e-3));
-            b.named("arch-foot-rock", across(90.0, 1e-3));
-            b.named("invert-rock", across(180.0, 1e-3));
-        }
-        CaseSpec::LinedCircular { excavation_radius: rb, lining_thickness: t, .. } => {
-            let ra = rb - t;
-            let half = 0.5 * scene.domain.width.min(scene.domain.height);
-            let mut radii: Vec<f64> = (0..=6).map(|k| ra + k as f64 * t / 6.0).collect();
-            radii[0] = ra + f;
-            radii[6] = rb - f;
-            radii.extend(
-                [1e-3, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.75].iter().map(|d| rb + d).filter(|&r| r < half - 0.2),
-            );
-            for th in [0.0, 45.0, 90.0] {
-                b.line(&format!("radial-{th:.0}"), "r (m)", radii.iter().map(|&r| (r, polar(r, th))));
-            }
-            let th5: Vec<f64> = (0..72).map(|k| 5.0 * k as f64).collect();
-            b.line("lining-mid", "theta (deg)", th5.iter().map(|&th| (th, polar(rb - 0.5 * t, th))));
-            let th10: Vec<f64> = (0..36).map(|k| 10.0 * k as f64).collect();
-            b.line("rock-arc", "theta (deg), r = 1.5 b", th10.iter().map(|&th| (th, polar(1.5 * rb, th))));
-            let g = (half - 0.5).floor() + 0.5;
-            b.grid(g, 1.0);
-            b.named("inner-face-0", [ra + f, 0.0]);
-            b.named("inner-face-90", [0.0, ra + f]);
-            b.named("lining-outer-0", [rb - f, 0.0]);
-            b.named("rock-interface-0", [rb + 1e-3, 0.0]);
-        }
-        CaseSpec::Kirsch { radius: ra, .. } => {
-            let half = 0.5 * scene.domain.width.min(scene.domain.height);
-            let radii: Vec<f64> = [1e-3, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 2.75]
-                .iter()
-                .map(|d| ra + d)
-                .filter(|&r| r < half - 0.2)
-                .collect();
-            for th in [0.0, 45.0, 90.0] {
-                b.line(&format!("radial-{th:.0}"), "r (m)", radii.iter().map(|&r| (r, polar(r, th))));
-            }
-            let th5: Vec<f64> = (0..72).map(|k| 5.0 * k as f64).collect();
-            b.line("hole-edge", "theta (deg), r = a + 1 mm", th5.iter().map(|&th| (th, polar(ra + 1e-3, th))));
-            let th10: Vec<f64> = (0..36).map(|k| 10.0 * k as f64).collect();
-            b.line("rock-arc", "theta (deg), r = 1.5 a", th10.iter().map(|&th| (th, polar(1.5 * ra, th))));
-            let g = (half - 0.5).floor() + 0.5;
-            b.grid(g, 1.0);
-            b.named("hole-edge-0", [ra + 1e-3, 0.0]);
-            b.named("hole-edge-90", [0.0, ra + 1e-3]);
-            b.named("r-1.5a-0", [1.5 * ra, 0.0]);
-        }
-    }
-    let mut seen = std::collections::HashSet::new();
-    for p in &b.probes {
-        if !seen.insert(p.id.clone()) {
-            return Err(format!("duplicate probe id {}", p.id));
-        }
-    }
-    Ok(b.probes)
+    let region = |p: [f64; 2]| region_of(scene, p);
+    let mut b = ProbeBuilder::new(&region, singular_points(case));
+    case.probes(scene, &mut b);
+    b.finish()
 }
 
 /// The probes of a built-in case at its default parameters.
@@ -379,24 +101,29 @@ pub fn generate(case: &str) -> Result<Vec<Probe>, String> {
     generate_for(&scene)
 }
 
-/// The CSV text of a probe list (coordinates in shortest round-trip form).
-pub fn to_csv(probes: &[Probe]) -> String {
-    let mut s = String::from("id,x,y,set,kind,region,s,s_label\n");
+/// The CSV columns, in order.
+const HEADER: [&str; 8] = ["id", "x", "y", "set", "kind", "region", "s", "s_label"];
+
+/// The CSV text of a probe list: numbers in shortest round-trip form, `s_label` always quoted.
+///
+/// The writer runs with `QuoteStyle::Never` and quotes `s_label` itself, so that the files keep their
+/// format (an always-quoted last column); the other text fields are identifiers and must need no quoting.
+pub fn to_csv(probes: &[Probe]) -> Result<String, String> {
+    let mut w = csv::WriterBuilder::new().quote_style(csv::QuoteStyle::Never).from_writer(Vec::new());
+    let csv_error = |e: csv::Error| format!("cannot write probe CSV: {e}");
+    w.write_record(HEADER).map_err(csv_error)?;
     for p in probes {
-        let _ = writeln!(
-            s,
-            "{},{:?},{:?},{},{},{},{:?},\"{}\"",
-            p.id,
-            p.x,
-            p.y,
-            p.set,
-            p.kind.name(),
-            p.region,
-            p.s,
-            p.s_label
-        );
+        for (field, value) in [("id", &p.id), ("set", &p.set), ("region", &p.region)] {
+            if value.contains([',', '"', '\n', '\r']) {
+                return Err(format!("probe {}: {field} = {value:?} must not contain a comma, quote or newline", p.id));
+            }
+        }
+        let label = format!("\"{}\"", p.s_label.replace('"', "\"\""));
+        let (x, y, s) = (format!("{:?}", p.x), format!("{:?}", p.y), format!("{:?}", p.s));
+        w.write_record([p.id.as_str(), &x, &y, &p.set, p.kind.name(), &p.region, &s, &label]).map_err(csv_error)?;
     }
-    s
+    let bytes = w.into_inner().map_err(|e| format!("cannot write probe CSV: {e}"))?;
+    String::from_utf8(bytes).map_err(|e| format!("probe CSV is not UTF-8: {e}"))
 }
 
 /// Writes a probe list as CSV.
@@ -404,7 +131,7 @@ pub fn write_csv(path: &Path, probes: &[Probe]) -> Result<(), String> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
     }
-    std::fs::write(path, to_csv(probes)).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    std::fs::write(path, to_csv(probes)?).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// Reads a probe CSV written by [`write_csv`].
@@ -412,7 +139,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<Probe>, String> {
     let mut r = csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let header: Vec<String> =
         r.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(String::from).collect();
-    let want = ["id", "x", "y", "set", "kind", "region", "s", "s_label"];
+    let want = HEADER;
     if header != want {
         return Err(format!("{}: the header must be {}, got {}", path.display(), want.join(","), header.join(",")));
     }
