@@ -31,5 +31,8 @@ pub mod protocol;
 pub mod report;
 /// The SPH discretisation: kernels, neighbours, particles, constitutive update, forces, the simulation.
 pub mod sph;
+/// Fixtures shared by the unit tests.
+#[cfg(test)]
+mod test_support;
 /// The harness: FEM reference, probes, interpolation, metrics, convergence sweeps.
 pub mod verify;

@@ -125,26 +125,7 @@ impl Complex {
 #[cfg(test)]
 pub(crate) mod testing {
     use super::PlaneStress;
-    use std::f64::consts::PI;
-
-    /// Small deterministic generator (SplitMix64) for reproducible random points.
-    pub struct Rng(pub u64);
-    impl Rng {
-        pub fn uniform(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64
-        }
-        /// Point at radius in [r_min, r_max] about centre, uniform angle.
-        pub fn point_in_ring(&mut self, centre: [f64; 2], r_min: f64, r_max: f64) -> [f64; 2] {
-            let r = r_min + (r_max - r_min) * self.uniform();
-            let t = 2.0 * PI * self.uniform();
-            [centre[0] + r * t.cos(), centre[1] + r * t.sin()]
-        }
-    }
+    pub use crate::test_support::Rng;
 
     /// Rock Young's modulus (Pa) of the fixtures.
     pub const ROCK_E: f64 = 10.0e9;

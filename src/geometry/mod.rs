@@ -31,25 +31,10 @@ fn normalised(v: [f64; 2]) -> [f64; 2] {
 #[cfg(test)]
 mod testing {
     use super::Shape;
+    pub use crate::test_support::Rng;
 
     pub const B: f64 = 6.1;
     pub const H: f64 = 7.8;
-
-    /// Small deterministic generator (SplitMix64) for reproducible random points.
-    pub struct Rng(pub u64);
-    impl Rng {
-        pub fn uniform(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64
-        }
-        pub fn point_in(&mut self, lo: [f64; 2], hi: [f64; 2]) -> [f64; 2] {
-            [lo[0] + (hi[0] - lo[0]) * self.uniform(), lo[1] + (hi[1] - lo[1]) * self.uniform()]
-        }
-    }
 
     pub fn horseshoe(inset: f64) -> Shape {
         Shape::Horseshoe { centre: [0.0, 0.0], span: B, height: H, inset }

@@ -364,30 +364,7 @@ impl RebuildPolicy {
 mod tests {
     use super::*;
 
-    /// SplitMix64, a tiny deterministic generator for test data.
-    struct SplitMix64(u64);
-
-    impl SplitMix64 {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-
-        /// Uniform in [0, 1).
-        fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-        }
-
-        /// Standard normal (Box–Muller).
-        fn normal(&mut self) -> f64 {
-            let u1 = 1.0 - self.uniform();
-            let u2 = self.uniform();
-            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-        }
-    }
+    use crate::test_support::Rng as SplitMix64;
 
     fn uniform_points(rng: &mut SplitMix64, n: usize, lo: f64, hi: f64) -> Vec<[f64; 2]> {
         (0..n).map(|_| [lo + (hi - lo) * rng.uniform(), lo + (hi - lo) * rng.uniform()]).collect()
