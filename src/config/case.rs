@@ -91,10 +91,19 @@ impl CaseSpec {
         let finite = |k: &str, v: f64| {
             if v.is_finite() { Ok(()) } else { Err(format!("case.{k} = {v} must be finite")) }
         };
+        // a layer thinner than the spacing paints a few scattered particles, not a lining
+        let at_least_one_spacing = |k: &str, v: f64| {
+            if v >= scene.domain.dx * (1.0 - 1e-9) {
+                Ok(())
+            } else {
+                Err(format!("case.{k} = {v} is thinner than one particle spacing domain.dx = {}", scene.domain.dx))
+            }
+        };
         match *self {
             CaseSpec::LinedCircular { excavation_radius, lining_thickness, internal_pressure } => {
                 positive("excavation_radius", excavation_radius)?;
                 positive("lining_thickness", lining_thickness)?;
+                at_least_one_spacing("lining_thickness", lining_thickness)?;
                 finite("internal_pressure", internal_pressure)?;
                 if lining_thickness >= excavation_radius {
                     return Err(format!(
@@ -147,11 +156,12 @@ impl CaseSpec {
                 positive("span", span)?;
                 positive("height", height)?;
                 positive("lining_thickness", lining_thickness)?;
+                at_least_one_spacing("lining_thickness", lining_thickness)?;
                 finite("depth", depth)?;
                 if depth < 0.0 {
                     return Err(format!("case.depth = {depth} must be non-negative"));
                 }
-                finite("gravity", gravity)?;
+                positive("gravity", gravity)?;
                 positive("lateral_ratio", lateral_ratio)?;
                 finite("internal_pressure", internal_pressure)?;
                 if !(0.0..=1.0).contains(&stress_release_ratio) {

@@ -87,6 +87,9 @@ impl Default for FractureSpec {
     }
 }
 
+/// Most pressure increments a fracturing run may take from p_start to p_max.
+pub const MAX_PRESSURE_INCREMENTS: u32 = 10_000;
+
 impl FractureSpec {
     /// d_t for spacing dx.
     pub fn search_radius(&self, dx: f64) -> f64 {
@@ -105,6 +108,13 @@ impl FractureSpec {
                 "fracture.pressure_max = {} must be at least fracture.pressure_start + fracture.pressure_step = {}",
                 self.pressure_max,
                 self.pressure_start + self.pressure_step
+            ));
+        }
+        let increments = (self.pressure_max - self.pressure_start) / self.pressure_step;
+        if increments > MAX_PRESSURE_INCREMENTS as f64 {
+            return Err(format!(
+                "fracture.pressure_step = {} needs {increments:.0} increments to fracture.pressure_max = {}; at most {MAX_PRESSURE_INCREMENTS} (raise the step or lower p_max)",
+                self.pressure_step, self.pressure_max
             ));
         }
         let d_t = self.search_radius(dx);
@@ -361,6 +371,12 @@ impl SolverSettings {
                 return Err(format!("solver.{k} = {v} must be positive"));
             }
         }
+        if self.tolerance >= 1.0 {
+            return Err(format!(
+                "solver.tolerance = {} must be below 1 (the residual is relative to the stage's largest force)",
+                self.tolerance
+            ));
+        }
         if self.cfl > 2.0 {
             return Err(format!("solver.cfl = {} must not exceed 2", self.cfl));
         }
@@ -444,9 +460,7 @@ impl Scene {
     /// Checks everything that deserialisation cannot.
     pub fn validate(&self) -> Result<(), SceneError> {
         let e = SceneError;
-        if self.name.trim().is_empty() {
-            return Err(e("name = \"\" must not be empty".into()));
-        }
+        check_name(&self.name).map_err(e)?;
         let d = self.domain;
         for (k, v) in [("width", d.width), ("height", d.height), ("dx", d.dx)] {
             if !(v.is_finite() && v > 0.0) {
@@ -496,6 +510,9 @@ impl Scene {
         }
         let half = [d.width / 2.0, d.height / 2.0];
         for (k, r) in self.regions.iter().enumerate() {
+            if self.regions[..k].iter().any(|o| o.name == r.name) {
+                return Err(e(format!("regions[{k}].name = \"{}\" is used by an earlier region", r.name)));
+            }
             if let Some(m) = &r.material
                 && !self.materials.contains_key(m)
             {
@@ -537,6 +554,30 @@ impl Scene {
             }
         }
         Ok(())
+    }
+}
+
+/// Longest scene name: the output files are named after it.
+pub const MAX_NAME_LENGTH: usize = 100;
+
+/// A scene name is a plain file name (the run's files are named after it and must stay
+/// inside the output directory): not empty, no path separator, no `..`, no control
+/// character, at most [`MAX_NAME_LENGTH`] characters.
+fn check_name(name: &str) -> Result<(), String> {
+    let why = if name.trim().is_empty() {
+        Some("must not be empty".to_string())
+    } else if name.contains(['/', '\\']) || name.contains("..") {
+        Some("must be a plain file name (no '/', '\\' or '..')".to_string())
+    } else if name.chars().any(char::is_control) {
+        Some("must not contain control characters".to_string())
+    } else if name.chars().count() > MAX_NAME_LENGTH {
+        Some(format!("is longer than {MAX_NAME_LENGTH} characters"))
+    } else {
+        None
+    };
+    match why {
+        Some(why) => Err(format!("name = {name:?} {why}")),
+        None => Ok(()),
     }
 }
 

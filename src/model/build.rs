@@ -5,6 +5,7 @@
 
 use super::heterogeneity::draw_properties;
 use crate::config::{RegionSpec, Scene, StageAction, StageSpec};
+use crate::geometry::Shape;
 use crate::geometry::distance_to_segment;
 use crate::sph::boundary::{Lattice, build_ghosts};
 use crate::sph::kernel::{kernel_by_name, kernel_names};
@@ -51,6 +52,37 @@ pub enum BuildError {
     /// The edge conditions cannot be built (the message names the `boundary` key).
     #[error("{0}")]
     Boundary(String),
+    /// A region that paints no particle (outside the domain, covered by later regions, or
+    /// smaller than the particle spacing).
+    #[error(
+        "{origin}: region \"{region}\" paints no particle at domain.dx = {dx}; it lies outside the domain, is covered by later regions or is thinner than the spacing"
+    )]
+    EmptyRegion {
+        /// Where the region comes from: `regions[k]` or the case key that sizes it.
+        origin: String,
+        /// The region's name.
+        region: String,
+        /// The particle spacing (m).
+        dx: f64,
+    },
+    /// No solid particle at the start and none born by a stage.
+    #[error("regions: no region paints a solid particle and no stage activates one; give a region a material")]
+    NoSolid,
+    /// A hole leaves less than one kernel support of solid to the model edge, so the edge
+    /// ghosts and the hole's carriers overlap.
+    #[error(
+        "{origin}: region \"{region}\" comes within {ligament:.4} m of the model edge, less than the kernel support {support:.4} m; shrink it or enlarge the domain"
+    )]
+    NoRoomToEdge {
+        /// Where the region comes from.
+        origin: String,
+        /// The region's name.
+        region: String,
+        /// Solid left between the region and the edge (m).
+        ligament: f64,
+        /// The kernel support radius (m).
+        support: f64,
+    },
     /// A stage action names a region that does not exist.
     #[error("stages[{stage}]: region = \"{region}\" is not a region")]
     UnknownStageRegion {
@@ -140,6 +172,7 @@ impl Model {
                 });
             }
         }
+        check_regions(scene, &regions, &particles, &stages, kernel.support() * h)?;
         let layers = (kernel.support() * h / d.dx).ceil() as usize;
         let exact_ref = exact.as_deref().map(|f| f as &dyn Fn([f64; 2]) -> Stress);
         let ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref).map_err(BuildError::Boundary)?;
@@ -174,6 +207,49 @@ impl Model {
             exact,
         })
     }
+}
+
+/// Every region paints a particle, some particle is solid (or is born solid), and no hole
+/// that is void from the start leaves less than a kernel support of solid to the edge.
+fn check_regions(
+    scene: &Scene,
+    regions: &[RegionSpec],
+    particles: &Particles,
+    stages: &[StageSpec],
+    support: f64,
+) -> Result<(), BuildError> {
+    let origin = |k: usize| match &scene.case {
+        Some(case) => format!("case.kind = \"{}\" (its parameters size the region)", case.kind_name()),
+        None => format!("regions[{k}]"),
+    };
+    let mut painted = vec![0usize; regions.len()];
+    for &r in &particles.region {
+        painted[r as usize] += 1;
+    }
+    if let Some(k) = painted.iter().position(|&n| n == 0) {
+        return Err(BuildError::EmptyRegion {
+            origin: origin(k),
+            region: regions[k].name.clone(),
+            dx: scene.domain.dx,
+        });
+    }
+    let births = stages.iter().flat_map(|s| &s.actions).any(|a| matches!(a, StageAction::Activate { .. }));
+    if !births && !particles.phase.contains(&Phase::Solid) {
+        return Err(BuildError::NoSolid);
+    }
+    let half = [0.5 * scene.domain.width, 0.5 * scene.domain.height];
+    for (k, r) in regions.iter().enumerate() {
+        let Some(shape) = r.shape.as_ref().filter(|s| r.material.is_none() && !matches!(s, Shape::Rectangle { .. }))
+        else {
+            continue;
+        };
+        let (lo, hi) = shape.bounding_box();
+        let ligament = (half[0] - hi[0]).min(half[1] - hi[1]).min(lo[0] + half[0]).min(lo[1] + half[1]);
+        if ligament < support {
+            return Err(BuildError::NoRoomToEdge { origin: origin(k), region: r.name.clone(), ligament, support });
+        }
+    }
+    Ok(())
 }
 
 /// The particle of one lattice cell: its region, position and volume.
