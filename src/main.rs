@@ -10,7 +10,7 @@ use iksph::config::builtin;
 use iksph::config::{InSitu, Scene};
 use iksph::io::run::{RunSummary, RunWriter, write_summary};
 use iksph::model::Model;
-use iksph::protocol;
+use iksph::protocol::{self, FractureResult, Observer, StageSummary, StepReport};
 use iksph::sph::kernel::KERNELS;
 use iksph::sph::particles::Phase;
 use iksph::sph::{Simulation, SolverError};
@@ -83,6 +83,9 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "reports/converge")]
         out: PathBuf,
+        /// Timed runs per setting: the timing is the least CPU time of the repeats.
+        #[arg(long, default_value_t = verify::converge::DEFAULT_REPEAT)]
+        repeat: usize,
         /// No progress output.
         #[arg(long)]
         quiet: bool,
@@ -142,8 +145,8 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Converge { case, dx, set, out, quiet } => {
-            match verify::converge::converge_command(&case, &dx, &set, &out, quiet) {
+        Command::Converge { case, dx, set, out, repeat, quiet } => {
+            match verify::converge::converge_command(&case, &dx, &set, &out, repeat, quiet) {
                 Ok(_) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: converge {case}: {e}");
@@ -206,16 +209,15 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             }
         };
         writer.initial(&sim);
-        let outcome = protocol::run(&mut sim, &mut writer);
+        let mut tracker = StageTracker { inner: &mut writer, stage: String::new() };
+        let outcome = protocol::run(&mut sim, &mut tracker);
+        let stopped_in = tracker.stage;
         let mut error = None;
+        let mut last_good = None;
         let stages = match outcome.stages {
             Ok(s) => s,
             Err(e) => {
-                if matches!(e, SolverError::BlowUp { .. })
-                    && let Ok(Some(path)) = writer.keep_last_good()
-                {
-                    eprintln!("last good state: {}", path.display());
-                }
+                last_good = writer.keep_last_good().ok().flatten();
                 error = Some(e);
                 Vec::new()
             }
@@ -261,14 +263,90 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
                 );
             }
             eprintln!("modules: {}", sim.modules.join(", "));
-            eprintln!("output: {}", dir.display());
         }
+        if let Some(e) = &error {
+            eprintln!("error: {e}");
+        }
+        let pvd = dir.join(format!("{}.pvd", sim.model.scene.name));
+        println!("output: {} (open {} in ParaView)", dir.display(), pvd.display());
+        let stop = error.as_ref().map(|e| (e, stopped_in.as_str(), last_good.as_deref()));
+        println!("result: {}", result_line(&stages, outcome.fracture.as_ref(), stop));
         match error {
-            Some(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(SOLVER_STOPPED)
-            }
+            Some(_) => ExitCode::from(SOLVER_STOPPED),
             None => ExitCode::SUCCESS,
         }
     })
+}
+
+/// Forwards to the run writer and remembers the stage running (a blow-up does not name it).
+struct StageTracker<'a> {
+    inner: &'a mut RunWriter,
+    stage: String,
+}
+
+impl Observer for StageTracker<'_> {
+    fn stage_started(&mut self, sim: &Simulation, stage: usize) {
+        self.stage = sim.model.stages[stage].name.clone();
+        self.inner.stage_started(sim, stage);
+    }
+    fn step_done(&mut self, sim: &Simulation, report: &StepReport) {
+        self.inner.step_done(sim, report);
+    }
+    fn stage_finished(&mut self, sim: &Simulation, summary: &StageSummary) {
+        self.inner.stage_finished(sim, summary);
+    }
+}
+
+/// A pressure in MPa, to the kPa.
+fn mpa(p: f64) -> String {
+    format!("{}", (p / 1e3).round() / 1e3)
+}
+
+/// The headline of a fracturing run: initiation pressure (p − Δp, p], where and how the
+/// first particle failed, and the failure pressure.
+fn fracture_line(f: &FractureResult) -> String {
+    let dp = f.pressure_step;
+    let initiation = match f.initiation_pressure {
+        Some(p) if f.initiation_at_first_increment => format!("initiation ≤ {} MPa (first increment)", mpa(p)),
+        Some(p) => format!("initiation ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        None => format!("no initiation up to {} MPa", mpa(f.curve.last().map_or(0.0, |c| c.0))),
+    };
+    let first = f.first_failure.as_ref().map_or(String::new(), |r| {
+        let zone = r.zone.map_or(String::new(), |z| format!(" in the {}", z.name()));
+        format!(", first failure {}{zone} at ({:.2}, {:.2}) m", r.mode, r.position[0], r.position[1])
+    });
+    let failure = match (f.failure_pressure, &f.failed_through_before_pressurization) {
+        (_, Some(stage)) => format!("failed through before pressurization (stage {stage})"),
+        (Some(p), None) => format!("failure ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        (None, None) => format!("no failure through (stopped: {})", f.stopped_by),
+    };
+    format!("{initiation}{first}; {failure}; Δp {} MPa", mpa(dp))
+}
+
+/// The second line of `iksph run`'s result: per-stage residuals, the fracture
+/// pressures, or where and why the solver stopped.
+fn result_line(
+    stages: &[StageSummary],
+    fracture: Option<&FractureResult>,
+    stop: Option<(&SolverError, &str, Option<&std::path::Path>)>,
+) -> String {
+    if let Some((e, stage, last_good)) = stop {
+        let (stage, reason) = match e {
+            SolverError::BlowUp { step, what, .. } => (stage.to_string(), format!("blow-up at step {step} ({what})")),
+            SolverError::StepLimit { stage, steps, residual, tolerance } => {
+                (stage.clone(), format!("step limit {steps}, residual {residual:.1e} > {tolerance:.0e}"))
+            }
+            SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
+        };
+        let good = last_good
+            .map_or("no last-good.vtu (no checkpoint yet)".to_string(), |p| format!("last good state {}", p.display()));
+        let frac = fracture.map_or(String::new(), |f| format!("; so far: {}", fracture_line(f)));
+        return format!("stopped in stage {stage}: {reason}; {good}{frac}");
+    }
+    if let Some(f) = fracture {
+        return fracture_line(f);
+    }
+    let all = stages.iter().all(|s| s.converged);
+    let per: Vec<String> = stages.iter().map(|s| format!("{} {} steps {:.1e}", s.name, s.steps, s.residual)).collect();
+    format!("{} — {}", if all { "converged" } else { "not converged" }, per.join(", "))
 }

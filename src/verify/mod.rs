@@ -41,6 +41,7 @@ pub mod metrics;
 pub mod mls;
 pub mod probes;
 pub mod sph_state;
+pub mod timing;
 
 use std::path::Path;
 
