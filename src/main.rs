@@ -350,3 +350,84 @@ fn result_line(
     let per: Vec<String> = stages.iter().map(|s| format!("{} {} steps {:.1e}", s.name, s.steps, s.residual)).collect();
     format!("{} — {}", if all { "converged" } else { "not converged" }, per.join(", "))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iksph::geometry::LiningZone;
+    use iksph::protocol::pressurization::FailureRecord;
+
+    fn stage(name: &str, steps: u64, residual: f64, converged: bool) -> StageSummary {
+        StageSummary { name: name.into(), steps, residual, kinetic_energy: 0.0, converged, wall_time_s: 0.1 }
+    }
+
+    fn fracture() -> FractureResult {
+        FractureResult {
+            pressure_step: 0.05e6,
+            initiation_pressure: Some(1.25e6),
+            initiation_at_first_increment: false,
+            first_failure: Some(FailureRecord {
+                particle: 7,
+                position: [0.5, 3.25],
+                mode: "tensile",
+                stage: "pressurization".into(),
+                pressure: 1.25e6,
+                zone: Some(LiningZone::ArchFoot),
+            }),
+            failure_pressure: Some(1.6e6),
+            failed_through_before_pressurization: None,
+            failed_before_pressurization: 0,
+            failures: Vec::new(),
+            counts: Default::default(),
+            curve: vec![(1.25e6, 1), (1.6e6, 30)],
+            stopped_by: "failed through".into(),
+        }
+    }
+
+    #[test]
+    fn elastic_result_lists_every_stage() {
+        let s = [stage("in-situ", 0, 0.0, true), stage("excavation", 4782, 1.0e-4, true)];
+        assert_eq!(result_line(&s, None, None), "converged — in-situ 0 steps 0.0e0, excavation 4782 steps 1.0e-4");
+        let s = [stage("dynamic", 10, 0.5, false)];
+        assert_eq!(result_line(&s, None, None), "not converged — dynamic 10 steps 5.0e-1");
+    }
+
+    #[test]
+    fn fracture_result_gives_the_intervals_and_the_first_failure() {
+        let f = fracture();
+        assert_eq!(
+            result_line(&[], Some(&f), None),
+            "initiation (1.2, 1.25] MPa, first failure tensile in the arch-foot at (0.50, 3.25) m; failure (1.55, 1.6] MPa; Δp 0.05 MPa"
+        );
+        let mut g = fracture();
+        (g.initiation_pressure, g.first_failure, g.failure_pressure) = (None, None, None);
+        g.stopped_by = "p_max reached".into();
+        assert_eq!(
+            result_line(&[], Some(&g), None),
+            "no initiation up to 1.6 MPa; no failure through (stopped: p_max reached); Δp 0.05 MPa"
+        );
+    }
+
+    #[test]
+    fn a_stop_names_stage_reason_and_last_good_state() {
+        let e = SolverError::BlowUp {
+            step: 120,
+            particle: 3,
+            position: [0.0, 0.0],
+            what: "non-finite stress".into(),
+            likely_cause: "dt".into(),
+        };
+        let p = std::path::Path::new("out/last-good.vtu");
+        assert_eq!(
+            result_line(&[], None, Some((&e, "excavation", Some(p)))),
+            "stopped in stage excavation: blow-up at step 120 (non-finite stress); last good state out/last-good.vtu"
+        );
+        let e = SolverError::StepLimit { stage: "load".into(), steps: 20, residual: 0.33, tolerance: 1e-6 };
+        let line = result_line(&[], Some(&fracture()), Some((&e, "ignored", None)));
+        assert!(
+            line.starts_with("stopped in stage load: step limit 20, residual 3.3e-1 > 1e-6; no last-good.vtu"),
+            "{line}"
+        );
+        assert!(line.contains("; so far: initiation (1.2, 1.25] MPa"), "{line}");
+    }
+}
