@@ -10,7 +10,7 @@ use iksph::config::builtin;
 use iksph::config::{InSitu, Scene};
 use iksph::io::run::{RunSummary, RunWriter, write_summary};
 use iksph::model::Model;
-use iksph::protocol;
+use iksph::protocol::{self, FractureResult, Observer, StageSummary, StepReport};
 use iksph::sph::kernel::KERNELS;
 use iksph::sph::particles::Phase;
 use iksph::sph::{Simulation, SolverError};
@@ -83,6 +83,9 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "reports/converge")]
         out: PathBuf,
+        /// Timed runs per setting: the timing is the least CPU time of the repeats.
+        #[arg(long, default_value_t = verify::converge::DEFAULT_REPEAT)]
+        repeat: usize,
         /// No progress output.
         #[arg(long)]
         quiet: bool,
@@ -142,8 +145,8 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Converge { case, dx, set, out, quiet } => {
-            match verify::converge::converge_command(&case, &dx, &set, &out, quiet) {
+        Command::Converge { case, dx, set, out, repeat, quiet } => {
+            match verify::converge::converge_command(&case, &dx, &set, &out, repeat, quiet) {
                 Ok(_) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: converge {case}: {e}");
@@ -206,16 +209,15 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             }
         };
         writer.initial(&sim);
-        let outcome = protocol::run(&mut sim, &mut writer);
+        let mut tracker = StageTracker { inner: &mut writer, stage: String::new() };
+        let outcome = protocol::run(&mut sim, &mut tracker);
+        let stopped_in = tracker.stage;
         let mut error = None;
+        let mut last_good = None;
         let stages = match outcome.stages {
             Ok(s) => s,
             Err(e) => {
-                if matches!(e, SolverError::BlowUp { .. })
-                    && let Ok(Some(path)) = writer.keep_last_good()
-                {
-                    eprintln!("last good state: {}", path.display());
-                }
+                last_good = writer.keep_last_good().ok().flatten();
                 error = Some(e);
                 Vec::new()
             }
@@ -261,14 +263,171 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
                 );
             }
             eprintln!("modules: {}", sim.modules.join(", "));
-            eprintln!("output: {}", dir.display());
         }
+        if let Some(e) = &error {
+            eprintln!("error: {e}");
+        }
+        let pvd = dir.join(format!("{}.pvd", sim.model.scene.name));
+        println!("output: {} (open {} in ParaView)", dir.display(), pvd.display());
+        let stop = error.as_ref().map(|e| (e, stopped_in.as_str(), last_good.as_deref()));
+        println!("result: {}", result_line(&stages, outcome.fracture.as_ref(), stop));
         match error {
-            Some(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(SOLVER_STOPPED)
-            }
+            Some(_) => ExitCode::from(SOLVER_STOPPED),
             None => ExitCode::SUCCESS,
         }
     })
+}
+
+/// Forwards to the run writer and remembers the stage running (a blow-up does not name it).
+struct StageTracker<'a> {
+    inner: &'a mut RunWriter,
+    stage: String,
+}
+
+impl Observer for StageTracker<'_> {
+    fn stage_started(&mut self, sim: &Simulation, stage: usize) {
+        self.stage = sim.model.stages[stage].name.clone();
+        self.inner.stage_started(sim, stage);
+    }
+    fn step_done(&mut self, sim: &Simulation, report: &StepReport) {
+        self.inner.step_done(sim, report);
+    }
+    fn stage_finished(&mut self, sim: &Simulation, summary: &StageSummary) {
+        self.inner.stage_finished(sim, summary);
+    }
+}
+
+/// A pressure in MPa, to the kPa.
+fn mpa(p: f64) -> String {
+    format!("{}", (p / 1e3).round() / 1e3)
+}
+
+/// The headline of a fracturing run: initiation pressure (p − Δp, p], where and how the
+/// first particle failed, and the failure pressure.
+fn fracture_line(f: &FractureResult) -> String {
+    let dp = f.pressure_step;
+    let initiation = match f.initiation_pressure {
+        Some(p) if f.initiation_at_first_increment => format!("initiation ≤ {} MPa (first increment)", mpa(p)),
+        Some(p) => format!("initiation ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        None => format!("no initiation up to {} MPa", mpa(f.curve.last().map_or(0.0, |c| c.0))),
+    };
+    let first = f.first_failure.as_ref().map_or(String::new(), |r| {
+        let zone = r.zone.map_or(String::new(), |z| format!(" in the {}", z.name()));
+        format!(", first failure {}{zone} at ({:.2}, {:.2}) m", r.mode, r.position[0], r.position[1])
+    });
+    let failure = match (f.failure_pressure, &f.failed_through_before_pressurization) {
+        (_, Some(stage)) => format!("failed through before pressurization (stage {stage})"),
+        (Some(p), None) => format!("failure ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        (None, None) => format!("no failure through (stopped: {})", f.stopped_by),
+    };
+    format!("{initiation}{first}; {failure}; Δp {} MPa", mpa(dp))
+}
+
+/// The second line of `iksph run`'s result: per-stage residuals, the fracture
+/// pressures, or where and why the solver stopped.
+fn result_line(
+    stages: &[StageSummary],
+    fracture: Option<&FractureResult>,
+    stop: Option<(&SolverError, &str, Option<&std::path::Path>)>,
+) -> String {
+    if let Some((e, stage, last_good)) = stop {
+        let (stage, reason) = match e {
+            SolverError::BlowUp { step, what, .. } => (stage.to_string(), format!("blow-up at step {step} ({what})")),
+            SolverError::StepLimit { stage, steps, residual, tolerance } => {
+                (stage.clone(), format!("step limit {steps}, residual {residual:.1e} > {tolerance:.0e}"))
+            }
+            SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
+        };
+        let good = last_good
+            .map_or("no last-good.vtu (no checkpoint yet)".to_string(), |p| format!("last good state {}", p.display()));
+        let frac = fracture.map_or(String::new(), |f| format!("; so far: {}", fracture_line(f)));
+        return format!("stopped in stage {stage}: {reason}; {good}{frac}");
+    }
+    if let Some(f) = fracture {
+        return fracture_line(f);
+    }
+    let all = stages.iter().all(|s| s.converged);
+    let per: Vec<String> = stages.iter().map(|s| format!("{} {} steps {:.1e}", s.name, s.steps, s.residual)).collect();
+    format!("{} — {}", if all { "converged" } else { "not converged" }, per.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iksph::geometry::LiningZone;
+    use iksph::protocol::pressurization::FailureRecord;
+
+    fn stage(name: &str, steps: u64, residual: f64, converged: bool) -> StageSummary {
+        StageSummary { name: name.into(), steps, residual, kinetic_energy: 0.0, converged, wall_time_s: 0.1 }
+    }
+
+    fn fracture() -> FractureResult {
+        FractureResult {
+            pressure_step: 0.05e6,
+            initiation_pressure: Some(1.25e6),
+            initiation_at_first_increment: false,
+            first_failure: Some(FailureRecord {
+                particle: 7,
+                position: [0.5, 3.25],
+                mode: "tensile",
+                stage: "pressurization".into(),
+                pressure: 1.25e6,
+                zone: Some(LiningZone::ArchFoot),
+            }),
+            failure_pressure: Some(1.6e6),
+            failed_through_before_pressurization: None,
+            failed_before_pressurization: 0,
+            failures: Vec::new(),
+            counts: Default::default(),
+            curve: vec![(1.25e6, 1), (1.6e6, 30)],
+            stopped_by: "failed through".into(),
+        }
+    }
+
+    #[test]
+    fn elastic_result_lists_every_stage() {
+        let s = [stage("in-situ", 0, 0.0, true), stage("excavation", 4782, 1.0e-4, true)];
+        assert_eq!(result_line(&s, None, None), "converged — in-situ 0 steps 0.0e0, excavation 4782 steps 1.0e-4");
+        let s = [stage("dynamic", 10, 0.5, false)];
+        assert_eq!(result_line(&s, None, None), "not converged — dynamic 10 steps 5.0e-1");
+    }
+
+    #[test]
+    fn fracture_result_gives_the_intervals_and_the_first_failure() {
+        let f = fracture();
+        assert_eq!(
+            result_line(&[], Some(&f), None),
+            "initiation (1.2, 1.25] MPa, first failure tensile in the arch-foot at (0.50, 3.25) m; failure (1.55, 1.6] MPa; Δp 0.05 MPa"
+        );
+        let mut g = fracture();
+        (g.initiation_pressure, g.first_failure, g.failure_pressure) = (None, None, None);
+        g.stopped_by = "p_max reached".into();
+        assert_eq!(
+            result_line(&[], Some(&g), None),
+            "no initiation up to 1.6 MPa; no failure through (stopped: p_max reached); Δp 0.05 MPa"
+        );
+    }
+
+    #[test]
+    fn a_stop_names_stage_reason_and_last_good_state() {
+        let e = SolverError::BlowUp {
+            step: 120,
+            particle: 3,
+            position: [0.0, 0.0],
+            what: "non-finite stress".into(),
+            likely_cause: "dt".into(),
+        };
+        let p = std::path::Path::new("out/last-good.vtu");
+        assert_eq!(
+            result_line(&[], None, Some((&e, "excavation", Some(p)))),
+            "stopped in stage excavation: blow-up at step 120 (non-finite stress); last good state out/last-good.vtu"
+        );
+        let e = SolverError::StepLimit { stage: "load".into(), steps: 20, residual: 0.33, tolerance: 1e-6 };
+        let line = result_line(&[], Some(&fracture()), Some((&e, "ignored", None)));
+        assert!(
+            line.starts_with("stopped in stage load: step limit 20, residual 3.3e-1 > 1e-6; no last-good.vtu"),
+            "{line}"
+        );
+        assert!(line.contains("; so far: initiation (1.2, 1.25] MPa"), "{line}");
+    }
 }
