@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,7 @@ OUT_COLUMNS = ("id", "x", "y", "region") + COLUMNS
 # (v0, v1, v2, m01, m12, m20)
 BASIX_TO_VTK = np.array([0, 1, 2, 5, 3, 4])
 VTK_FLIP = np.array([0, 2, 1, 5, 4, 3])  # orientation reversal after a reflection
+TENSOR_COMPONENTS = ("XX", "YY", "ZZ", "XY", "YZ", "XZ")  # VTK's symmetric-tensor order
 
 
 class ProbeError(CaseError):
@@ -98,21 +101,47 @@ def field_arrays(sol):
     s1, s3 = principal_in_plane(S)
     points = np.column_stack([C, np.zeros(len(C))])
     f32 = np.float32  # field file for viewing: single precision halves its size
+    zero = np.zeros(len(C))
     point_data = {
-        "displacement": np.column_stack([U, np.zeros(len(U))]).astype(f32),
-        "sxx": S[:, 0].astype(f32), "syy": S[:, 1].astype(f32), "sxy": S[:, 2].astype(f32),
-        "szz": S[:, 3].astype(f32), "s1": s1.astype(f32), "s3": s3.astype(f32),
+        "displacement": np.column_stack([U, zero]).astype(f32),
+        "stress": stress_vtk(S).astype(f32),
+        "sigma1": s1.astype(f32), "sigma3": s3.astype(f32),
     }
     return points, conn, point_data, {"region": R.astype(np.int32)}
 
 
+def stress_vtk(S):
+    """(n, 4) stresses (xx, yy, xy, zz) -> (n, 6) in VTK's symmetric-tensor order
+    (XX, YY, ZZ, XY, YZ, XZ), YZ = XZ = 0 in plane strain."""
+    zero = np.zeros(len(S))
+    return np.column_stack([S[:, 0], S[:, 1], S[:, 3], S[:, 2], zero, zero])
+
+
+def _name_components(path, array, names):
+    """Adds ComponentName0.. attributes to the DataArray `array` of a meshio VTU
+    (meshio 5.3 writes none); the data are inline base64, so only the tag grows."""
+    text = Path(path).read_bytes()
+    tag = re.compile(rb'<DataArray\b[^>]*\bName="' + re.escape(array.encode()) + rb'"[^>]*?(?=/?>)')
+    attrs = b"".join(b' ComponentName%d="%s"' % (i, n.encode()) for i, n in enumerate(names))
+    text, count = tag.subn(lambda m: m.group(0) + attrs, text, count=1)
+    if count != 1:
+        raise RuntimeError(f"{path}: no DataArray '{array}' to name the components of")
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_bytes(text)
+    os.replace(tmp, path)
+
+
 def write_field(path, sol):
-    """VTU (VTK XML unstructured grid) readable by ParaView and meshio."""
+    """VTU (VTK XML unstructured grid) readable by ParaView, VTK and meshio, with the
+    arrays of the SPH snapshots: displacement (m, 3 components), stress (Pa, 6
+    components XX, YY, ZZ, XY, YZ, XZ named by ComponentName0..5), sigma1, sigma3
+    (Pa); the cell data region."""
     import meshio
     points, conn, point_data, cell_data = field_arrays(sol)
     m = meshio.Mesh(points, [("triangle6", conn)], point_data=point_data,
                     cell_data={k: [v] for k, v in cell_data.items()})
     meshio.write(str(path), m, file_format="vtu", binary=True, compression="zlib")
+    _name_components(path, "stress", TENSOR_COMPONENTS)
 
 
 def write_json(path, data):

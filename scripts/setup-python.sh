@@ -11,6 +11,8 @@
 # versions ($(pyenv root)/versions/3.1[2-9]*).  Also checks the system
 # libraries that libgmsh links (X11/GL) and a C compiler (FFCx compiles the
 # forms at run time), installing missing ones with apt-get when run as root.
+# The vtk wheel (test reader) needs no system library: its IO modules link only
+# libc/libstdc++, and rendering loads GL at run time, so it imports headless.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -103,8 +105,11 @@ verify() {
     "$VENV/bin/python" - <<'PY'
 import dolfinx_solver  # noqa: F401  (must precede dolfinx)
 import dolfinx, gmsh, meshio, numpy
-print("setup-python: ok: dolfinx %s, gmsh %s, meshio %s, numpy %s"
-      % (dolfinx.__version__, gmsh.__version__, meshio.__version__, numpy.__version__))
+from vtkmodules.vtkCommonCore import vtkVersion  # the reader of tests/read_with_vtk.py
+from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader  # noqa: F401
+print("setup-python: ok: dolfinx %s, gmsh %s, meshio %s, numpy %s, vtk %s"
+      % (dolfinx.__version__, gmsh.__version__, meshio.__version__, numpy.__version__,
+         vtkVersion.GetVTKVersion()))
 PY
 }
 

@@ -123,14 +123,14 @@ def test_cli_solve_outputs_and_meshio_roundtrip(tmp_path):
     m = meshio.read(out.with_suffix(".vtu"))
     assert m.cells[0].type == "triangle6"
     assert m.cells[0].data.shape[0] == 4 * meta["mesh"]["cells"]  # quarter mirrored
-    for k in ("displacement", "sxx", "syy", "sxy", "szz", "s1", "s3"):
-        assert k in m.point_data
+    assert set(m.point_data) == {"displacement", "stress", "sigma1", "sigma3"}
+    assert m.point_data["stress"].shape[1] == 6 and m.point_data["displacement"].shape[1] == 3
     assert "region" in m.cell_data
     i = np.argmin(np.hypot(m.points[:, 0] - 0.0, m.points[:, 1] - 0.05))
     row = rows[0]
     assert np.hypot(*m.points[i, :2] - [0.0, 0.05]) < 0.01
     # nearby node: same order of magnitude and sign as the probe
-    assert np.sign(m.point_data["syy"][i]) == np.sign(float(row["syy"]))
+    assert np.sign(m.point_data["stress"][i, 1]) == np.sign(float(row["syy"]))
 
 
 def test_field_file_roundtrip_exact(tmp_path):
@@ -156,6 +156,45 @@ def test_field_file_roundtrip_exact(tmp_path):
         nodes = conn[c]
         res = sol.evaluate(pts[nodes, 0] * (1 - 1e-12), pts[nodes, 1] * (1 - 1e-12))
         assert np.allclose(res["ux"], pdata["displacement"][nodes, 0], rtol=1e-5, atol=1e-12)
+
+
+def test_stress_in_vtk_order():
+    from fenics_ref.output import stress_vtk
+    S = np.array([[1.0, 2.0, 3.0, 4.0], [-5.0, -6.0, 0.5, -7.0]])  # (xx, yy, xy, zz)
+    assert np.array_equal(stress_vtk(S), [[1, 2, 4, 3, 0, 0], [-5, -6, -7, 0.5, 0, 0]])
+
+
+def test_field_file_reads_with_vtk(tmp_path):
+    """The real VTK reader sees the FEM field file like an SPH snapshot: stress with 6
+    named components in VTK's order, displacement with 3, sigma1 / sigma3 (Pa)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+
+    from fenics_ref.output import TENSOR_COMPONENTS, field_arrays, write_field
+    from .conftest import solved
+    _, sol, _ = solved("lined-tunnel")
+    path = tmp_path / "f.vtu"
+    write_field(path, sol)
+    pts, conn, pdata, cdata = field_arrays(sol)
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    assert reader.GetErrorCode() == 0
+    grid = reader.GetOutput()
+    assert grid.GetNumberOfPoints() == len(pts) and grid.GetNumberOfCells() == len(conn)
+    pd = grid.GetPointData()
+    names = [pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())]
+    assert names == ["displacement", "stress", "sigma1", "sigma3"]
+    stress = pd.GetArray("stress")
+    assert stress.GetNumberOfComponents() == 6
+    assert tuple(stress.GetComponentName(k) for k in range(6)) == TENSOR_COMPONENTS
+    assert pd.GetArray("displacement").GetNumberOfComponents() == 3
+    for k in names:
+        assert np.array_equal(vtk_to_numpy(pd.GetArray(k)), pdata[k]), k
+    s = vtk_to_numpy(stress)
+    s1, s3 = vtk_to_numpy(pd.GetArray("sigma1")), vtk_to_numpy(pd.GetArray("sigma3"))
+    assert np.all(s1 >= s3) and np.all(s3 <= np.minimum(s[:, 0], s[:, 1]) + 1e-3 * np.abs(s).max())
+    assert np.array_equal(vtk_to_numpy(grid.GetCellData().GetArray("region")), cdata["region"])
 
 
 def test_cli_first_crack_json(tmp_path):

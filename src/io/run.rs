@@ -1,5 +1,26 @@
-//! Run output: VTU snapshots with a `.pvd` series, the CSV history and
+//! Run output: VTU snapshots with their `.pvd` series, the CSV history and
 //! `summary.json`; a progress bar on terminals.
+//!
+//! # Time axes of the `.pvd` series
+//!
+//! * `NAME.pvd`, the stage snapshots (`output.stage_snapshots`): the timestep is
+//!   the *stage ordinal*. The initial state is 0; the end of stage k (0-based, the
+//!   k-th `[[stage]]` of the scene) is k + 1; the relaxation round r after failures
+//!   at the same load (fracturing scenes, r = 1..R with R = `fracture.max_rounds`) is
+//!   k + 1 + r / (R + 1). In the pressurization stage K of a quasi-static fracturing
+//!   run, with N pressure increments up to `fracture.pressure_max`, increment
+//!   i = 1..N is at K + 1 + (i − 1) / N and its rounds at
+//!   K + 1 + (i − 1 + r / (R + 1)) / N. So the integer part is the stage's 1-based
+//!   number, each stage's snapshots lie in [k + 1, k + 2), and the values are
+//!   distinct and increasing in the order the snapshots are written.
+//! * `NAME-pressure.pvd`, fracturing scenes only: one dataset per pressure level of
+//!   the pressurization stage (each increment's settled state, i.e. its last
+//!   relaxation round), timestep = the water pressure in MPa.
+//! * `NAME-steps.pvd`, the periodic snapshots (`output.snapshot_every`): timestep =
+//!   the global step number.
+//!
+//! Every snapshot also carries its stage and load as `<FieldData>` (see
+//! [`SnapshotInfo::field_arrays`]).
 
 use std::fs::File;
 use std::io;
@@ -8,26 +29,97 @@ use std::path::{Path, PathBuf};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::io::vtu::{PointArray, vec2_to_xyz, write_pvd, write_vtu};
-use crate::protocol::FractureResult;
+use crate::config::Mode;
+use crate::io::vtu::{FieldArray, PointArray, vec2_to_xyz, write_pvd, write_vtu_with_fields};
+use crate::protocol::{FractureResult, water_pressure};
 use crate::protocol::{Observer, StageSummary, StepReport};
 use crate::report::plot::{MapOptions, PlotError, Series, category_map, scatter_map, xy_lines};
 use crate::sph::Simulation;
 use crate::sph::particles::{Particles, Phase};
 
+/// VTK's component order and names of a symmetric tensor.
+pub const TENSOR_COMPONENTS: [&str; 6] = ["XX", "YY", "ZZ", "XY", "YZ", "XZ"];
+
+/// Where a snapshot stands in the run: written into the `.vtu` as `<FieldData>`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SnapshotInfo {
+    /// 0-based stage index; −1 for the initial state.
+    pub stage_index: i32,
+    /// Stage label as in `summary.json` (e.g. `operation p = 1.050 MPa round 2`),
+    /// `initial` for the initial state.
+    pub stage_name: String,
+    /// Load case within the stage: the pressure increment (1, 2, ...) in the
+    /// pressurization stage, 1 in other stages, 0 for the initial state.
+    pub load_case: i32,
+    /// Relaxation round after failures at the same load (0 = the load case itself).
+    pub round: i32,
+    /// Timestep of the snapshot in `NAME.pvd` (module docs); −1 for the periodic
+    /// snapshots and `last-good.vtu`, which are not stage snapshots.
+    pub stage_ordinal: f64,
+    /// Largest water pressure of the model (Pa).
+    pub water_pressure: f64,
+    /// Load factor of ramped loads.
+    pub load_factor: f64,
+    /// Global step number.
+    pub step: u64,
+    /// Simulation time (s; a pseudo-time in dynamic relaxation).
+    pub time: f64,
+}
+
+impl SnapshotInfo {
+    /// The state of `sim` labelled as stage `stage_index`, `stage_name`.
+    pub fn of(sim: &Simulation, stage_index: i32, stage_name: &str) -> SnapshotInfo {
+        SnapshotInfo {
+            stage_index,
+            stage_name: stage_name.to_string(),
+            load_case: 0,
+            round: 0,
+            stage_ordinal: -1.0,
+            water_pressure: water_pressure(&sim.model),
+            load_factor: sim.load_factor(),
+            step: sim.step,
+            time: sim.time,
+        }
+    }
+
+    /// Calls `f` with the field arrays of the snapshot: `stage_index`, `load_case`,
+    /// `round` (Int32), `stage_ordinal`, `water_pressure_MPa`, `load_factor`,
+    /// `time` (Float64), `step` (Int64), and `stage_name` (UInt8, the UTF-8 bytes
+    /// of the label: meshio cannot read VTK string arrays).
+    pub fn field_arrays<R>(&self, f: impl FnOnce(&[FieldArray]) -> R) -> R {
+        let ints = [self.stage_index, self.load_case, self.round];
+        let floats = [self.stage_ordinal, self.water_pressure / 1e6, self.load_factor, self.time];
+        let step = [i64::try_from(self.step).unwrap_or(i64::MAX)];
+        let name = if self.stage_name.is_empty() { "unnamed" } else { self.stage_name.as_str() };
+        f(&[
+            FieldArray::new("stage_index", &ints[0..1]),
+            FieldArray::new("stage_name", name.as_bytes()),
+            FieldArray::new("load_case", &ints[1..2]),
+            FieldArray::new("round", &ints[2..3]),
+            FieldArray::new("stage_ordinal", &floats[0..1]),
+            FieldArray::new("water_pressure_MPa", &floats[1..2]),
+            FieldArray::new("load_factor", &floats[2..3]),
+            FieldArray::new("time", &floats[3..4]),
+            FieldArray::new("step", &step[..]),
+        ])
+    }
+}
+
 /// Writes one particle snapshot with the arrays ParaView and the harness read:
-/// displacement, velocity, density, stress (xx, yy, xy, zz), sigma1, sigma3,
-/// von_mises, group, material, xi, failure_mode (0 intact, 1 tensile, 2 shear),
-/// water_group (0 none, 1 water, 2 dry fissure).
-pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
+/// displacement (m), velocity (m/s), density (kg/m³), stress (Pa, 6 components in
+/// VTK's order XX, YY, ZZ, XY, YZ, XZ with YZ = XZ = 0, named by
+/// `ComponentName0..5`), sigma1, sigma3, von_mises (Pa), group, material, xi,
+/// failure_mode (0 intact, 1 tensile, 2 shear), water_group (0 none, 1 water, 2 dry
+/// fissure); `info` as field data.
+pub fn write_snapshot(path: &Path, particles: &Particles, info: &SnapshotInfo) -> io::Result<()> {
     let n = particles.len();
     let displacement: Vec<[f64; 2]> = (0..n).map(|i| particles.displacement(i)).collect();
     let displacement = vec2_to_xyz(&displacement);
     let velocity = vec2_to_xyz(&particles.velocity);
-    let mut stress = Vec::with_capacity(4 * n);
+    let mut stress = Vec::with_capacity(6 * n);
     let (mut s1, mut s3, mut vm) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
     for s in &particles.stress {
-        stress.extend_from_slice(&[s.xx, s.yy, s.xy, s.zz]);
+        stress.extend_from_slice(&[s.xx, s.yy, s.zz, s.xy, 0.0, 0.0]);
         let (a, b) = s.principal_in_plane();
         s1.push(a);
         s3.push(b);
@@ -43,7 +135,7 @@ pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
         PointArray::new("displacement", 3, &displacement[..]),
         PointArray::new("velocity", 3, &velocity[..]),
         PointArray::new("density", 1, &particles.density[..]),
-        PointArray::new("stress", 4, &stress[..]).with_component_names(&["xx", "yy", "xy", "zz"]),
+        PointArray::new("stress", 6, &stress[..]).with_component_names(&TENSOR_COMPONENTS),
         PointArray::new("sigma1", 1, &s1[..]),
         PointArray::new("sigma3", 1, &s3[..]),
         PointArray::new("von_mises", 1, &vm[..]),
@@ -53,7 +145,42 @@ pub fn write_snapshot(path: &Path, particles: &Particles) -> io::Result<()> {
         PointArray::new("failure_mode", 1, &failure[..]),
         PointArray::new("water_group", 1, &water[..]),
     ];
-    write_vtu(path, &particles.position, &arrays)
+    info.field_arrays(|fields| write_vtu_with_fields(path, &particles.position, fields, &arrays))
+}
+
+/// Timestep of a stage snapshot in `NAME.pvd` (module docs): stage `stage`
+/// (0-based), load case `case` of `cases` in the stage (1-based), relaxation round
+/// `round` of at most `max_rounds`.
+pub fn stage_ordinal(stage: usize, case: u32, cases: u32, round: usize, max_rounds: usize) -> f64 {
+    let cases = cases.max(1) as f64;
+    let within = (case.max(1) - 1) as f64 + round as f64 / (max_rounds as f64 + 1.0);
+    (stage + 1) as f64 + within / cases
+}
+
+/// Pressure increments of a fracturing scene's pressurization: the largest k with
+/// p_start + k Δp ≤ p_max (the protocol's own test), at least 1.
+fn pressure_increments(start: f64, step: f64, max: f64) -> u32 {
+    let limit = max * (1.0 + 1e-9);
+    let within = |k: u32| start + step * k as f64 <= limit;
+    let mut k = ((limit - start) / step).floor().clamp(1.0, u32::MAX as f64 - 1.0) as u32;
+    while within(k + 1) {
+        k += 1;
+    }
+    while k > 1 && !within(k) {
+        k -= 1;
+    }
+    k
+}
+
+/// The label of a stage snapshot's file: `summary.name` with every character other
+/// than ASCII alphanumerics and `-` replaced by `_`.
+fn file_label(name: &str) -> String {
+    name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_")
+}
+
+/// The relaxation round of a stage summary (`... round r`), 0 for a load case.
+fn round_of(name: &str) -> usize {
+    name.rsplit_once(" round ").and_then(|(_, r)| r.parse().ok()).unwrap_or(0)
 }
 
 /// One row of `history.csv`.
@@ -75,9 +202,22 @@ pub struct RunWriter {
     history_every: u64,
     snapshot_every: u64,
     stage_snapshots: bool,
-    snapshots: Vec<(f64, String)>,
+    /// Files written so far (numbers the next file).
+    files: usize,
+    /// `NAME.pvd`: (stage ordinal, file).
+    stage_series: Vec<(f64, String)>,
+    /// `NAME-pressure.pvd`: (water pressure in MPa, file); fracturing scenes.
+    pressure_series: Vec<(f64, String)>,
+    /// `NAME-steps.pvd`: (global step, file).
+    step_series: Vec<(f64, String)>,
     stage: String,
-    checkpoint: Option<Particles>,
+    stage_index: usize,
+    /// Load cases finished in the current stage.
+    cases: u32,
+    /// Load cases of the current stage (the pressure increments of a pressurization).
+    stage_cases: u32,
+    max_rounds: usize,
+    checkpoint: Option<(Particles, SnapshotInfo)>,
     progress: ProgressBar,
     /// First I/O error met while observing (reported after the run).
     pub error: Option<io::Error>,
@@ -104,38 +244,64 @@ impl RunWriter {
             history_every: out.history_every.max(1),
             snapshot_every: out.snapshot_every,
             stage_snapshots: out.stage_snapshots,
-            snapshots: Vec::new(),
+            files: 0,
+            stage_series: Vec::new(),
+            pressure_series: Vec::new(),
+            step_series: Vec::new(),
             stage: String::new(),
+            stage_index: 0,
+            cases: 0,
+            stage_cases: 1,
+            max_rounds: sim.model.scene.fracture.as_ref().map_or(1, |f| f.max_rounds),
             checkpoint: None,
             progress,
             error: None,
         })
     }
 
-    fn snapshot(&mut self, sim: &Simulation, label: &str) {
-        let file = format!("{}_{:03}_{label}.vtu", self.name, self.snapshots.len());
-        let result = write_snapshot(&self.dir.join(&file), &sim.model.particles).and_then(|_| {
-            self.snapshots.push((sim.time, file));
-            write_pvd(&self.dir.join(format!("{}.pvd", self.name)), &self.snapshots)
-        });
+    /// Writes the next numbered snapshot file and returns its name.
+    fn snapshot(&mut self, sim: &Simulation, label: &str, info: &SnapshotInfo) -> io::Result<String> {
+        let file = format!("{}_{:03}_{label}.vtu", self.name, self.files);
+        write_snapshot(&self.dir.join(&file), &sim.model.particles, info)?;
+        self.files += 1;
+        Ok(file)
+    }
+
+    fn write_series(&self, suffix: &str, entries: &[(f64, String)]) -> io::Result<()> {
+        write_pvd(&self.dir.join(format!("{}{suffix}.pvd", self.name)), entries)
+    }
+
+    fn keep_error(&mut self, result: io::Result<()>) {
         if let Err(e) = result {
             self.error.get_or_insert(e);
         }
     }
 
+    /// Whether stage `k` is the pressurization of a quasi-static fracturing run.
+    fn is_pressurization(sim: &Simulation, k: usize) -> bool {
+        sim.model.scene.fracture.is_some()
+            && sim.model.scene.solver.mode != Mode::PaperSteps
+            && k + 1 == sim.model.stages.len()
+    }
+
     /// Writes the initial state.
     pub fn initial(&mut self, sim: &Simulation) {
         if self.stage_snapshots {
-            self.snapshot(sim, "initial");
+            let info = SnapshotInfo { stage_ordinal: 0.0, ..SnapshotInfo::of(sim, -1, "initial") };
+            let result = self.snapshot(sim, "initial", &info).and_then(|file| {
+                self.stage_series.push((0.0, file));
+                self.write_series("", &self.stage_series)
+            });
+            self.keep_error(result);
         }
     }
 
     /// After a blow-up: writes the last checkpoint as `last-good.vtu`.
     pub fn keep_last_good(&mut self) -> io::Result<Option<PathBuf>> {
         match &self.checkpoint {
-            Some(p) => {
+            Some((p, info)) => {
                 let path = self.dir.join("last-good.vtu");
-                write_snapshot(&path, p)?;
+                write_snapshot(&path, p, info)?;
                 Ok(Some(path))
             }
             None => Ok(None),
@@ -156,6 +322,14 @@ impl RunWriter {
 impl Observer for RunWriter {
     fn stage_started(&mut self, sim: &Simulation, stage: usize) {
         self.stage = sim.model.stages[stage].name.clone();
+        self.stage_index = stage;
+        self.cases = 0;
+        self.stage_cases = match &sim.model.scene.fracture {
+            Some(f) if Self::is_pressurization(sim, stage) => {
+                pressure_increments(f.pressure_start, f.pressure_step, f.pressure_max)
+            }
+            _ => 1,
+        };
         self.progress.set_prefix(self.stage.clone());
     }
 
@@ -177,11 +351,20 @@ impl Observer for RunWriter {
             self.progress.set_position(r.step);
             self.progress.set_message(format!("residual {:.2e}", r.residual));
         }
+        let info = || SnapshotInfo {
+            load_case: self.cases as i32,
+            ..SnapshotInfo::of(sim, self.stage_index as i32, &self.stage)
+        };
         if r.step.is_multiple_of(CHECKPOINT_EVERY) {
-            self.checkpoint = Some(sim.model.particles.clone());
+            self.checkpoint = Some((sim.model.particles.clone(), info()));
         }
         if self.snapshot_every > 0 && r.step.is_multiple_of(self.snapshot_every) {
-            self.snapshot(sim, &format!("step{}", r.step));
+            let info = info();
+            let result = self.snapshot(sim, &format!("step{}", r.step), &info).and_then(|file| {
+                self.step_series.push((r.step as f64, file));
+                self.write_series("-steps", &self.step_series)
+            });
+            self.keep_error(result);
         }
     }
 
@@ -196,11 +379,34 @@ impl Observer for RunWriter {
                 self.error.get_or_insert(io::Error::other(e.to_string()));
             }
         }
-        if self.stage_snapshots {
-            let label = summary.name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_");
-            self.snapshot(sim, &label);
+        let round = round_of(&summary.name);
+        if round == 0 {
+            self.cases += 1;
         }
-        self.checkpoint = Some(sim.model.particles.clone());
+        let ordinal = stage_ordinal(self.stage_index, self.cases, self.stage_cases, round, self.max_rounds);
+        let info = SnapshotInfo {
+            load_case: self.cases as i32,
+            round: round as i32,
+            stage_ordinal: ordinal,
+            ..SnapshotInfo::of(sim, self.stage_index as i32, &summary.name)
+        };
+        if self.stage_snapshots {
+            let result = self.snapshot(sim, &file_label(&summary.name), &info).and_then(|file| {
+                self.stage_series.push((ordinal, file.clone()));
+                self.write_series("", &self.stage_series)?;
+                if sim.model.scene.fracture.is_some() && self.stage_index + 1 == sim.model.stages.len() {
+                    let p = info.water_pressure / 1e6;
+                    match self.pressure_series.last_mut() {
+                        Some(last) if last.0 == p => last.1 = file,
+                        _ => self.pressure_series.push((p, file)),
+                    }
+                    self.write_series("-pressure", &self.pressure_series)?;
+                }
+                Ok(())
+            });
+            self.keep_error(result);
+        }
+        self.checkpoint = Some((sim.model.particles.clone(), info));
     }
 }
 
@@ -294,4 +500,49 @@ pub fn write_summary(dir: &Path, summary: &RunSummary) -> io::Result<()> {
     let tmp = dir.join("summary.json.tmp");
     std::fs::write(&tmp, text)?;
     std::fs::rename(tmp, dir.join("summary.json"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stage_ordinals_are_distinct_and_increasing() {
+        let r = 3;
+        let mut t = vec![0.0];
+        // stages 0 and 1 with two rounds each, then a pressurization with 4 increments
+        for k in 0..2 {
+            for round in 0..=2 {
+                t.push(stage_ordinal(k, 1, 1, round, r));
+            }
+        }
+        for i in 1..=4 {
+            for round in 0..=r {
+                t.push(stage_ordinal(2, i, 4, round, r));
+            }
+        }
+        assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?}");
+        assert_eq!(t[1], 1.0);
+        assert_eq!(t[2], 1.25);
+        assert_eq!(t[4], 2.0);
+        assert_eq!(t[7], 3.0);
+        assert_eq!(stage_ordinal(2, 3, 4, 0, r), 3.5);
+        assert!(*t.last().unwrap() < 4.0);
+    }
+
+    #[test]
+    fn increments_match_the_protocol() {
+        assert_eq!(pressure_increments(0.0, 0.05e6, 10.0e6), 200);
+        assert_eq!(pressure_increments(0.0, 0.1e6, 5.0e6), 50);
+        assert_eq!(pressure_increments(1.0e6, 0.3e6, 2.0e6), 3);
+        assert_eq!(pressure_increments(0.0, 1.0, 1.0), 1);
+    }
+
+    #[test]
+    fn rounds_and_labels() {
+        assert_eq!(round_of("operation p = 1.050 MPa round 12"), 12);
+        assert_eq!(round_of("operation p = 1.050 MPa"), 0);
+        assert_eq!(round_of("lining round x"), 0);
+        assert_eq!(file_label("operation p = 1.050 MPa"), "operation_p___1_050_MPa");
+    }
 }

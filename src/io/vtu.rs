@@ -9,6 +9,11 @@
 //!
 //! * `<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian"
 //!   header_type="UInt64">`, one `<Piece>` with `NumberOfPoints = NumberOfCells = n`;
+//! * optionally `<FieldData>` before the `<Piece>`, one `DataArray` with
+//!   `NumberOfTuples` per [`FieldArray`] (dataset-level values such as the
+//!   stage and the load), inline `format="ascii"`: in the appended block, short
+//!   arrays make meshio 5.3 mistake one array for another (it re-numbers the
+//!   offsets one by one, and a new offset can equal an old one not yet read);
 //! * `<PointData>` with one `DataArray` per [`PointArray`], then `<Points>`
 //!   (`Float64`, 3 components, z = 0), then `<Cells>` (`connectivity` and
 //!   `offsets` as `Int64`, `types` as `UInt8`, every cell a `VTK_VERTEX` = 1);
@@ -40,6 +45,8 @@ pub enum ArrayData<'a> {
     F64(&'a [f64]),
     /// Written as VTK `Int32`.
     I32(&'a [i32]),
+    /// Written as VTK `Int64`.
+    I64(&'a [i64]),
     /// Written as VTK `UInt8`.
     U8(&'a [u8]),
 }
@@ -50,6 +57,7 @@ impl ArrayData<'_> {
         match self {
             ArrayData::F64(v) => v.len(),
             ArrayData::I32(v) => v.len(),
+            ArrayData::I64(v) => v.len(),
             ArrayData::U8(v) => v.len(),
         }
     }
@@ -63,6 +71,7 @@ impl ArrayData<'_> {
         match self {
             ArrayData::F64(_) => "Float64",
             ArrayData::I32(_) => "Int32",
+            ArrayData::I64(_) => "Int64",
             ArrayData::U8(_) => "UInt8",
         }
     }
@@ -71,15 +80,36 @@ impl ArrayData<'_> {
         let size = match self {
             ArrayData::F64(_) => 8,
             ArrayData::I32(_) => 4,
+            ArrayData::I64(_) => 8,
             ArrayData::U8(_) => 1,
         };
         (self.len() as u64) * size
+    }
+
+    /// The values as ASCII text, space-separated (`{:?}` for floats: the shortest
+    /// form that reads back to the same value).
+    fn ascii(&self) -> String {
+        let mut out = String::new();
+        let mut push = |v: &dyn std::fmt::Debug| {
+            if !out.is_empty() {
+                out.push(' ');
+            }
+            let _ = write!(out, "{v:?}");
+        };
+        match self {
+            ArrayData::F64(v) => v.iter().for_each(|x| push(x)),
+            ArrayData::I32(v) => v.iter().for_each(|x| push(x)),
+            ArrayData::I64(v) => v.iter().for_each(|x| push(x)),
+            ArrayData::U8(v) => v.iter().for_each(|x| push(x)),
+        }
+        out
     }
 
     fn write_le<W: Write>(&self, w: &mut W) -> io::Result<()> {
         match self {
             ArrayData::F64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
             ArrayData::I32(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
+            ArrayData::I64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
             ArrayData::U8(v) => w.write_all(v),
         }
     }
@@ -97,6 +127,12 @@ impl<'a> From<&'a [i32]> for ArrayData<'a> {
     }
 }
 
+impl<'a> From<&'a [i64]> for ArrayData<'a> {
+    fn from(v: &'a [i64]) -> Self {
+        ArrayData::I64(v)
+    }
+}
+
 impl<'a> From<&'a [u8]> for ArrayData<'a> {
     fn from(v: &'a [u8]) -> Self {
         ArrayData::U8(v)
@@ -104,8 +140,8 @@ impl<'a> From<&'a [u8]> for ArrayData<'a> {
 }
 
 /// One named point array: `components` values per point (1 = scalar,
-/// 3 = vector — see [`vec2_to_xyz`] for 2D vectors —, 4 = stress
-/// `(xx, yy, xy, zz)`, ...).
+/// 3 = vector — see [`vec2_to_xyz`] for 2D vectors —, 6 = symmetric tensor
+/// in VTK's order `(XX, YY, ZZ, XY, YZ, XZ)`, ...).
 #[derive(Debug, Clone, Copy)]
 pub struct PointArray<'a> {
     /// Array name as shown by ParaView / meshio; must be non-empty and unique
@@ -134,6 +170,26 @@ impl<'a> PointArray<'a> {
     }
 }
 
+/// One named field-data array: dataset-level values (one component, one tuple
+/// per value), written in `<FieldData>` with `NumberOfTuples`; floats must be
+/// finite (VTK's ASCII parser reads no `NaN`). Text is stored
+/// as its UTF-8 bytes in a [`ArrayData::U8`] array: meshio 5.3 cannot read VTK
+/// `String` arrays.
+#[derive(Debug, Clone, Copy)]
+pub struct FieldArray<'a> {
+    /// Array name; non-empty and unique among the field arrays of one file.
+    pub name: &'a str,
+    /// The values, at least one.
+    pub data: ArrayData<'a>,
+}
+
+impl<'a> FieldArray<'a> {
+    /// Field array of the given values.
+    pub fn new(name: &'a str, data: impl Into<ArrayData<'a>>) -> Self {
+        FieldArray { name, data: data.into() }
+    }
+}
+
 /// Flattens 2D vectors to the 3-component layout VTK expects (z = 0):
 /// `[[x, y], ..]` -> `[x, y, 0, ..]`.
 pub fn vec2_to_xyz(v: &[[f64; 2]]) -> Vec<f64> {
@@ -148,7 +204,23 @@ fn invalid(msg: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, msg)
 }
 
-fn validate(n_points: usize, arrays: &[PointArray]) -> io::Result<()> {
+fn validate(n_points: usize, fields: &[FieldArray], arrays: &[PointArray]) -> io::Result<()> {
+    for (i, f) in fields.iter().enumerate() {
+        if f.name.is_empty() {
+            return Err(invalid(format!("vtu: field array #{i} has an empty name")));
+        }
+        if fields[..i].iter().any(|g| g.name == f.name) {
+            return Err(invalid(format!("vtu: field array '{}' given twice", f.name)));
+        }
+        if f.data.is_empty() {
+            return Err(invalid(format!("vtu: field array '{}' has no values", f.name)));
+        }
+        if let ArrayData::F64(v) = f.data
+            && v.iter().any(|x| !x.is_finite())
+        {
+            return Err(invalid(format!("vtu: field array '{}' has a non-finite value", f.name)));
+        }
+    }
     for (i, a) in arrays.iter().enumerate() {
         if a.name.is_empty() {
             return Err(invalid(format!("vtu: point array #{i} has an empty name")));
@@ -249,8 +321,25 @@ fn write_atomically(path: &Path, body: impl FnOnce(&mut BufWriter<&File>) -> io:
 /// create / write / sync / rename, after which `path` is unchanged and
 /// `<path>.tmp` is removed.
 pub fn write_vtu(path: &Path, points: &[[f64; 2]], arrays: &[PointArray]) -> io::Result<()> {
+    write_vtu_with_fields(path, points, &[], arrays)
+}
+
+/// [`write_vtu`] with a `<FieldData>` block of dataset-level `fields` (inline
+/// ASCII, floats in their shortest round-trip form); no `<FieldData>` when
+/// `fields` is empty.
+///
+/// # Errors
+///
+/// As [`write_vtu`]; also [`io::ErrorKind::InvalidInput`] for a field array
+/// with an empty or repeated name, no values or a non-finite value.
+pub fn write_vtu_with_fields(
+    path: &Path,
+    points: &[[f64; 2]],
+    fields: &[FieldArray],
+    arrays: &[PointArray],
+) -> io::Result<()> {
     let n = points.len();
-    validate(n, arrays)?;
+    validate(n, fields, arrays)?;
 
     let n_u64 = n as u64;
     let mut offset: u64 = 0;
@@ -268,6 +357,21 @@ pub fn write_vtu(path: &Path, points: &[[f64; 2]], arrays: &[PointArray]) -> io:
          byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
     );
     x.push_str("  <UnstructuredGrid>\n");
+    if !fields.is_empty() {
+        x.push_str("    <FieldData>\n");
+        for f in fields {
+            let _ = writeln!(
+                x,
+                "      <DataArray type=\"{}\" Name=\"{}\" NumberOfTuples=\"{}\" format=\"ascii\">",
+                f.data.vtk_type(),
+                xml_escape(f.name),
+                f.data.len(),
+            );
+            let _ = writeln!(x, "        {}", f.data.ascii());
+            x.push_str("      </DataArray>\n");
+        }
+        x.push_str("    </FieldData>\n");
+    }
     let _ = writeln!(x, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
 
     x.push_str("      <PointData>\n");
@@ -413,7 +517,9 @@ mod tests {
         let raw = bytes[us + 1..bytes.len() - tail.len()].to_vec();
 
         let mut tags = Vec::new();
-        for piece in head.split("<DataArray ").skip(1) {
+        // the inline field data come first; the appended arrays follow them
+        let appended = head.rsplit("</FieldData>").next().expect("header");
+        for piece in appended.split("<DataArray ").skip(1) {
             let t = &piece[..piece.find("/>").expect("self-closing DataArray")];
             let t = format!(" {t}");
             assert_eq!(attr(&t, "format").as_deref(), Some("appended"));
@@ -472,14 +578,14 @@ mod tests {
         let pts = [[0.0, 1.0], [2.5, -3.0], [f64::NAN, 4.0]];
         let vel = vec2_to_xyz(&[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]);
         let rho = [1000.0, f64::NAN, f64::INFINITY];
-        let stress: Vec<f64> = (0..12).map(|i| i as f64 * 0.5).collect();
+        let stress: Vec<f64> = (0..18).map(|i| i as f64 * 0.5).collect();
         let group = [7i32, -1, i32::MAX];
         let flag = [0u8, 1, 255];
-        let cn: &[&str] = &["xx", "yy", "xy", "zz"];
+        let cn: &[&str] = &["XX", "YY", "ZZ", "XY", "YZ", "XZ"];
         let arrays = [
             PointArray::new("velocity", 3, &vel[..]),
             PointArray::new("density", 1, &rho[..]),
-            PointArray::new("stress", 4, &stress[..]).with_component_names(cn),
+            PointArray::new("stress", 6, &stress[..]).with_component_names(cn),
             PointArray::new("group", 1, &group[..]),
             PointArray::new("flag", 1, &flag[..]),
         ];
@@ -502,20 +608,20 @@ mod tests {
         let types: Vec<_> = tags.iter().map(|t| t.vtk_type.as_str()).collect();
         assert_eq!(types, ["Float64", "Float64", "Float64", "Int32", "UInt8", "Float64", "Int64", "Int64", "UInt8"]);
         let comps: Vec<_> = tags.iter().map(|t| t.components).collect();
-        assert_eq!(comps, [3, 1, 4, 1, 1, 3, 1, 1, 1]);
+        assert_eq!(comps, [3, 1, 6, 1, 1, 3, 1, 1, 1]);
         // Scalars carry no NumberOfComponents attribute.
         assert!(!tags[1].attrs.contains("NumberOfComponents"));
-        assert!(
-            tags[2]
-                .attrs
-                .contains("ComponentName0=\"xx\" ComponentName1=\"yy\" ComponentName2=\"xy\" ComponentName3=\"zz\"")
-        );
+        assert!(tags[2].attrs.contains(
+            "ComponentName0=\"XX\" ComponentName1=\"YY\" ComponentName2=\"ZZ\" \
+             ComponentName3=\"XY\" ComponentName4=\"YZ\" ComponentName5=\"XZ\""
+        ));
+        assert!(!head.contains("<FieldData>"));
         assert!(!tags[0].attrs.contains("ComponentName"));
         assert!(tags.windows(2).all(|w| w[0].offset < w[1].offset), "offsets monotone");
 
         // Byte count of the appended section: 9 headers + payloads.
         let n = 3;
-        let expected = 9 * 8 + (n * 3 * 8) + n * 8 + n * 4 * 8 + n * 4 + n + (n * 3 * 8) + n * 8 + n * 8 + n;
+        let expected = 9 * 8 + (n * 3 * 8) + n * 8 + n * 6 * 8 + n * 4 + n + (n * 3 * 8) + n * 8 + n * 8 + n;
         assert_eq!(raw.len(), expected);
 
         let b = blocks(&raw, &tags);
@@ -536,6 +642,57 @@ mod tests {
         assert_eq!(i64s(b[6]), [0, 1, 2]);
         assert_eq!(i64s(b[7]), [1, 2, 3]);
         assert_eq!(b[8], [VTK_VERTEX; 3]);
+    }
+
+    #[test]
+    fn field_data_comes_first_with_tuples() {
+        let dir = tmpdir();
+        let path = dir.path().join("fields.vtu");
+        let stage = [2i32];
+        let name = b"lining";
+        let step = [i64::MAX];
+        let load = [0.5, 1.25];
+        let fields = [
+            FieldArray::new("stage_index", &stage[..]),
+            FieldArray::new("stage_name", &name[..]),
+            FieldArray::new("step", &step[..]),
+            FieldArray::new("load", &load[..]),
+        ];
+        let v = [7.0];
+        write_vtu_with_fields(&path, &[[1.0, 2.0]], &fields, &[PointArray::new("a", 1, &v[..])]).unwrap();
+        let bytes = fs::read(&path).unwrap();
+        let head = std::str::from_utf8(&bytes[..bytes.windows(5).position(|w| w == b"<Piec").unwrap()]).unwrap();
+        assert!(head.contains(
+            "    <FieldData>\n      <DataArray type=\"Int32\" Name=\"stage_index\" NumberOfTuples=\"1\" \
+             format=\"ascii\">\n        2\n      </DataArray>\n"
+        ));
+        assert!(
+            head.contains(
+                "Name=\"stage_name\" NumberOfTuples=\"6\" format=\"ascii\">\n        108 105 110 105 110 103\n"
+            )
+        );
+        assert!(head.contains(
+            "type=\"Int64\" Name=\"step\" NumberOfTuples=\"1\" format=\"ascii\">\n        9223372036854775807\n"
+        ));
+        assert!(
+            head.contains("type=\"Float64\" Name=\"load\" NumberOfTuples=\"2\" format=\"ascii\">\n        0.5 1.25\n")
+        );
+        assert!(head.ends_with("    </FieldData>\n    "));
+        // the appended data hold the point data only
+        let (_, raw, tags) = parse(&bytes);
+        assert_eq!(tags[0].name, "a");
+        assert_eq!(f64s(blocks(&raw, &tags)[0]), v);
+
+        let e: &[u8] = &[];
+        for bad in [
+            vec![FieldArray::new("", &stage[..])],
+            vec![FieldArray::new("x", &stage[..]), FieldArray::new("x", &load[..])],
+            vec![FieldArray::new("empty", e)],
+            vec![FieldArray::new("nan", &[f64::NAN][..])],
+        ] {
+            let err = write_vtu_with_fields(&path, &[[0.0; 2]], &bad, &[]).unwrap_err();
+            assert_eq!(err.kind(), io::ErrorKind::InvalidInput, "{err}");
+        }
     }
 
     #[test]

@@ -99,7 +99,7 @@ fn run_paper_steps(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutc
 }
 
 /// The largest water pressure of the model (water particles and cracks), Pa.
-fn water_pressure(model: &Model) -> f64 {
+pub fn water_pressure(model: &Model) -> f64 {
     let p = &model.particles;
     (0..p.len())
         .filter(|&i| p.group[i] == Group::Water)
