@@ -109,8 +109,8 @@ impl SnapshotInfo {
 /// displacement (m), velocity (m/s), density (kg/m³), stress (Pa, 6 components in
 /// VTK's order XX, YY, ZZ, XY, YZ, XZ with YZ = XZ = 0, named by
 /// `ComponentName0..5`), sigma1, sigma3, von_mises (Pa), group, material, xi,
-/// failure_mode (0 intact, 1 tensile, 2 shear), water_group (0 none, 1 water, 2 dry
-/// fissure); `info` as field data.
+/// failure_mode (0 intact, 1 tensile, 2 shear, 3 detached), water_group (0 none,
+/// 1 water, 2 dry fissure); `info` as field data.
 pub fn write_snapshot(path: &Path, particles: &Particles, info: &SnapshotInfo) -> io::Result<()> {
     let n = particles.len();
     let displacement: Vec<[f64; 2]> = (0..n).map(|i| particles.displacement(i)).collect();
