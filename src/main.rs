@@ -63,6 +63,9 @@ enum Command {
         /// Further scene overrides (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// User probe points `id,x,y[,region]` (CSV with header; one case; repeatable), reported as `user:<stem>`.
+        #[arg(long = "probes", value_name = "FILE.csv")]
+        probes: Vec<PathBuf>,
         /// Report directory.
         #[arg(long, default_value = "reports/latest")]
         out: PathBuf,
@@ -126,8 +129,8 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Run { scene, out, set, quiet } => run(&scene, out, &set, quiet),
-        Command::Verify { cases, dx, kernel, set, out, quiet } => {
-            match verify::verify_command(&cases, dx, kernel, &set, &out, quiet) {
+        Command::Verify { cases, dx, kernel, set, probes, out, quiet } => {
+            match verify::verify_command(&cases, dx, kernel, &set, &probes, &out, quiet) {
                 Ok(run) => {
                     let mut code = 0;
                     for (case, e) in &run.failures {

@@ -82,3 +82,57 @@ fn a_step_limit_stops_the_run_with_a_message() {
     let summary = std::fs::read_to_string(dir.path().join("r/summary.json")).unwrap();
     assert!(summary.contains("step limit"));
 }
+
+#[test]
+fn a_bad_probe_file_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("gauges.csv");
+    for (text, expected) in [
+        ("id,x,y\ng1,1.0,5.0\ng2,1.0,abc\n", "line 3: y = 'abc' is not a number"),
+        ("id,x,y\ng1,1.0,5.0\ng1,2.0,5.0\n", "line 3: id 'g1' is already used on line 2"),
+        ("id,x,y\ng1,0.0,0.0\n", "line 2: (0, 0) lies in a void"),
+        ("id,x,y\ng1,7.0,0.0\n", "line 2: (7, 0) is outside the model"),
+        ("id,x\ng1,1.0\n", "line 1: the header lacks the column(s) y"),
+    ] {
+        std::fs::write(&file, text).unwrap();
+        let path = file.display().to_string();
+        bad(&["verify", "kirsch", "--dx", "0.25", "--probes", &path], &[&path, expected]);
+    }
+    std::fs::write(&file, "id,x,y\ng1,4.0,0.0\n").unwrap();
+    let path = file.display().to_string();
+    bad(&["verify", "kirsch", "lined-circular", "--probes", &path], &["--probes", "exactly one case"]);
+}
+
+#[test]
+fn user_probes_are_reported_beside_the_built_in_sets() {
+    if iksph::verify::python().is_err() {
+        eprintln!("SKIPPED user_probes_are_reported_beside_the_built_in_sets: no FEM venv");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("gauges.csv");
+    std::fs::write(&file, "id,x,y,region\ng1,4.0,0.0,\ng2,0.0,-3.5,rock\n").unwrap();
+    let out_dir = dir.path().join("out");
+    let out = iksph()
+        .args(["verify", "kirsch", "--dx", "0.25", "--quiet", "--probes"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let probes = std::fs::read_to_string(out_dir.join("kirsch/probes.csv")).unwrap();
+    let rows: Vec<&str> = probes.lines().filter(|l| l.contains(",user:gauges,user,")).collect();
+    assert_eq!(rows.len(), 2, "{probes}");
+    assert!(rows[0].starts_with("g1,4.0,0.0,user:gauges,user,rock,"), "{}", rows[0]);
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("kirsch/metrics.json")).unwrap()).unwrap();
+    let u = &m["user_probes"][0];
+    assert_eq!(u["set"], "user:gauges");
+    assert_eq!(u["in_gates"], false);
+    assert_eq!(u["metrics"]["n"], 2);
+    assert!(u["metrics"]["tensor_rel_l2"].as_f64().unwrap() < 0.2, "{u}");
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(report.contains("### User probes user:gauges"), "{report}");
+    assert!(report.contains("| g2 | 0 | -3.5 | rock |"), "{report}");
+}

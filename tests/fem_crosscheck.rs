@@ -11,7 +11,7 @@
 //! Regenerate the reference files (after a deliberate change) with
 //! `cargo test --release --test fem_crosscheck -- --ignored write_`.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -19,7 +19,7 @@ use iksph::config::Scene;
 use iksph::config::builtin;
 use iksph::io::case_json;
 use iksph::verify::probes;
-use iksph::verify::{self, FieldValues, VerifyOptions};
+use iksph::verify::{self, FieldValues, VerifyOptions, verdict};
 
 /// The design cases gated in CI.
 const CI_CASES: &[&str] = &["crack-block", "lined-tunnel"];
@@ -161,53 +161,8 @@ fn fem_reference_values_still_agree() {
 // SPH against FEM at the CI resolution
 // ---------------------------------------------------------------------------
 
-/// One gated metric of reference/crosscheck.toml.
-#[derive(Debug, serde::Deserialize)]
-struct Gate {
-    measured: f64,
-    margin: f64,
-    bound: f64,
-}
-
-#[derive(Debug, serde::Deserialize)]
-struct CaseGates {
-    /// Scene overrides of the CI run (dx, tolerance, ...).
-    overrides: Vec<String>,
-    /// Metric name → gate.
-    gates: HashMap<String, Gate>,
-}
-
-fn crosscheck_path() -> PathBuf {
-    verify::repo_root().join("reference").join("crosscheck.toml")
-}
-
-fn gates() -> HashMap<String, CaseGates> {
-    let text = std::fs::read_to_string(crosscheck_path()).unwrap();
-    toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", crosscheck_path().display()))
-}
-
-/// The gated metrics of a verification run.
-fn gated_values(m: &verify::CaseMetrics) -> Vec<(String, f64)> {
-    let mut v = vec![
-        ("tensor_rel_l2".to_string(), m.regular["all"].tensor_rel_l2),
-        ("s1_rel_l2".to_string(), m.regular["all"].rel_l2["s1"]),
-        ("s3_rel_l2".to_string(), m.regular["all"].rel_l2["s3"]),
-    ];
-    let scale = m.regular["all"].fem_scale;
-    v.push(("max_abs_s1_over_scale".into(), m.regular["all"].max_abs["s1"] / scale));
-    if let Some(c) = &m.crack_opening {
-        v.push(("crack_opening_abs_rel_error".into(), c.rel_error.abs()));
-    }
-    if let Some(l) = m.regular.get("lining") {
-        v.push(("lining_tensor_rel_l2".into(), l.tensor_rel_l2));
-    }
-    if let Some(r) = m.regular.get("rock").and_then(|r| r.tensor_rel_l2_change) {
-        v.push(("rock_tensor_rel_l2_change".into(), r));
-    }
-    if let Some(d) = m.displacement_rel_l2 {
-        v.push(("displacement_rel_l2".into(), d));
-    }
-    v
+fn gates() -> BTreeMap<String, verdict::CaseGates> {
+    verdict::read_crosscheck(&verdict::crosscheck_path()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn run_ci_case(case: &str, overrides: &[String]) -> verify::CaseResult {
@@ -230,7 +185,7 @@ fn check_case(case: &str) {
         m.dx, m.particles, m.steps, m.sph_wall_s, m.fem_wall_s
     );
     let mut failed = Vec::new();
-    for (name, value) in gated_values(m) {
+    for (name, value) in verify::gated_values(m) {
         let gate =
             g.gates.get(&name).unwrap_or_else(|| panic!("reference/crosscheck.toml: [{case}.gates.{name}] missing"));
         assert!(
@@ -247,6 +202,13 @@ fn check_case(case: &str) {
                 gate.bound, gate.measured, gate.margin
             ));
         }
+    }
+    // the report's verdict covers this run's gates and judges them as this test does
+    let v = verdict::verdict_of_reference(&[(&r.sph.scene, m)]);
+    let covered: Vec<&verdict::CoveredGate> = v.covered.iter().filter(|c| c.case == case).collect();
+    assert_eq!(covered.len(), g.gates.len(), "{case}: the verdict covers {covered:?}");
+    for c in covered {
+        assert_eq!(c.pass, !failed.iter().any(|f| f.starts_with(&format!("{} =", c.gate))), "{case}: verdict {c:?}");
     }
     assert!(m.region_mismatches.is_empty(), "{case}: {:?}", m.region_mismatches);
     assert!(failed.is_empty(), "{case}: {}", failed.join("; "));
@@ -277,7 +239,7 @@ fn write_measure_crosscheck_metrics() {
             "[{case}] dx = {}, particles {}, steps {}, SPH {:.1} s, FEM {:.1} s",
             m.dx, m.particles, m.steps, m.sph_wall_s, m.fem_wall_s
         );
-        for (k, v) in gated_values(m) {
+        for (k, v) in verify::gated_values(m) {
             println!("  {k} = {v:.6}");
         }
     }

@@ -8,9 +8,10 @@ use serde_json::Value;
 
 use super::error::{VerifyError, csv_err, io_err};
 use super::fem::FemSolution;
-use super::metrics::{Comparison, FieldValues, GroupMetrics};
+use super::metrics::{Comparison, FieldValues, GroupMetrics, UserComparison};
 use super::probes::{self, ProbeKind};
 use super::sph_state::SphState;
+use super::verdict::{Verdict, verdict_markdown, verdict_of_reference};
 use super::{CaseResult, map_window};
 use crate::report::html::markdown_to_html;
 use crate::report::plot::{self, ColourMap, MapOptions, Series};
@@ -22,12 +23,38 @@ fn fmt_opt(v: Option<f64>) -> String {
     }
 }
 
-/// Writes `probes.csv`: id, x, y, set, kind, region, s, fem_region, sph_support, SPH and FEM values, errors.
-pub fn write_probe_values(path: &Path, cmp: &Comparison) -> Result<(), VerifyError> {
-    write_probe_csv(path, cmp).map_err(csv_err(path))
+/// Writes `probes.csv`: id, x, y, set, kind, region, s, fem_region, sph_support, SPH and FEM values, errors;
+/// the built-in probes, then the user sets' points (set `user:<stem>`, kind `user`, no `s`, no nearest particle).
+pub fn write_probe_values(path: &Path, cmp: &Comparison, user: &[UserComparison]) -> Result<(), VerifyError> {
+    write_probe_csv(path, cmp, user).map_err(csv_err(path))
 }
 
-fn write_probe_csv(path: &Path, cmp: &Comparison) -> Result<(), csv::Error> {
+/// One row of `probes.csv` after the probe's own columns: FEM region, fit size, values, errors, nearest particle.
+fn value_columns(
+    row: &mut Vec<String>,
+    sph: Option<(FieldValues, usize)>,
+    fem: &(String, Option<FieldValues>),
+    near: Option<(f64, FieldValues)>,
+) {
+    let comps = ["sxx", "syy", "sxy", "szz", "s1", "s3", "ux", "uy"];
+    row.push(fem.0.clone());
+    row.push(sph.map_or(0, |v| v.1).to_string());
+    for v in [sph.map(|v| v.0), fem.1] {
+        row.extend(comps.iter().map(|c| fmt_opt(v.map(|v| v.get(c)))));
+    }
+    for c in ["s1", "s3", "sxx", "syy", "sxy"] {
+        let e = match (sph, fem.1) {
+            (Some(a), Some(b)) => Some(a.0.get(c) - b.get(c)),
+            _ => None,
+        };
+        row.push(fmt_opt(e));
+    }
+    row.push(fmt_opt(near.map(|n| n.0)));
+    row.push(fmt_opt(near.map(|n| n.1.s1)));
+    row.push(fmt_opt(near.map(|n| n.1.s3)));
+}
+
+fn write_probe_csv(path: &Path, cmp: &Comparison, user: &[UserComparison]) -> Result<(), csv::Error> {
     let comps = ["sxx", "syy", "sxy", "szz", "s1", "s3", "ux", "uy"];
     let mut w = csv::Writer::from_path(path)?;
     let mut head: Vec<String> =
@@ -49,23 +76,24 @@ fn write_probe_csv(path: &Path, cmp: &Comparison) -> Result<(), csv::Error> {
             p.kind.name().to_string(),
             p.region.clone(),
             format!("{:?}", p.s),
-            fem.0.clone(),
-            sph.map_or(0, |v| v.1).to_string(),
         ];
-        for v in [sph.map(|v| v.0), fem.1] {
-            row.extend(comps.iter().map(|c| fmt_opt(v.map(|v| v.get(c)))));
-        }
-        for c in ["s1", "s3", "sxx", "syy", "sxy"] {
-            let e = match (sph, fem.1) {
-                (Some(a), Some(b)) => Some(a.0.get(c) - b.get(c)),
-                _ => None,
-            };
-            row.push(fmt_opt(e));
-        }
-        row.push(fmt_opt(near.map(|n| n.0)));
-        row.push(fmt_opt(near.map(|n| n.1.s1)));
-        row.push(fmt_opt(near.map(|n| n.1.s3)));
+        value_columns(&mut row, *sph, fem, *near);
         w.write_record(&row)?;
+    }
+    for u in user {
+        for ((p, sph), fem) in u.set.probes.iter().zip(&u.sph).zip(&u.fem) {
+            let mut row = vec![
+                p.id.clone(),
+                format!("{:?}", p.x),
+                format!("{:?}", p.y),
+                u.set.name.clone(),
+                "user".to_string(),
+                p.region.clone(),
+                "NaN".to_string(),
+            ];
+            value_columns(&mut row, *sph, fem, None);
+            w.write_record(&row)?;
+        }
     }
     w.flush()?;
     Ok(())
@@ -306,36 +334,146 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
     if !m.region_mismatches.is_empty() {
         let _ = writeln!(s, "Region mismatches (probe file vs FEM): {}\n", m.region_mismatches.join("; "));
     }
+    for u in &r.user {
+        s.push_str(&user_markdown(u, m.user_probes.iter().find(|x| x.set == u.set.name).map(|x| &x.metrics)));
+    }
     if !r.figures.is_empty() {
         let _ = writeln!(s, "### Figures\n");
         for f in &r.figures {
-            let _ = writeln!(s, "![{f}]({link_prefix}{f})\n");
+            let _ = writeln!(s, "![{f}]({link_prefix}{f})\n\n*{}*\n", figure_caption(&m.case, f));
         }
     }
     s
 }
 
+/// The section of a user probe set: a summary line and a table of both solvers' values per point.
+fn user_markdown(u: &UserComparison, g: Option<&GroupMetrics>) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "### User probes {} (`{}`)\n\nPoints of the user's file, evaluated like the built-in probes (SPH: MLS over the point's region; FEM: the same P2 field); **not** in the metrics above nor in any gate.",
+        u.set.name,
+        u.set.file.display()
+    );
+    if let Some(g) = g {
+        let _ = writeln!(
+            s,
+            "Over the set: {} points with both values ({} missing), tensor rel. L2 {}, max abs Δσ1 {} MPa.",
+            g.n,
+            g.missing,
+            pct(g.tensor_rel_l2),
+            mpa(g.max_abs.get("s1"))
+        );
+    }
+    s.push_str("\n| id | x (m) | y (m) | region | SPH σ1 | FEM σ1 | Δσ1 | SPH σ3 | FEM σ3 | Δσ3 | SPH σxx | FEM σxx | Δσxx | SPH σyy | FEM σyy | Δσyy | SPH σxy | FEM σxy | Δσxy | rel. tensor error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for ((p, sph), fem) in u.set.probes.iter().zip(&u.sph).zip(&u.fem) {
+        let region = if fem.0 == p.region { p.region.clone() } else { format!("{} (FEM: {})", p.region, fem.0) };
+        let mut row = format!("| {} | {} | {} | {region} |", p.id, p.x, p.y);
+        let (a, b) = (sph.map(|v| v.0), fem.1);
+        for c in ["s1", "s3", "sxx", "syy", "sxy"] {
+            let d = match (a, b) {
+                (Some(a), Some(b)) => Some(a.get(c) - b.get(c)),
+                _ => None,
+            };
+            let get = |v: Option<FieldValues>| mpa(v.map(|v| v.get(c)).as_ref());
+            let _ = write!(row, " {} | {} | {} |", get(a), get(b), mpa(d.as_ref()));
+        }
+        let rel = match (a, b) {
+            (Some(a), Some(b)) => {
+                let d = [a.sxx - b.sxx, a.syy - b.syy, a.sxy - b.sxy];
+                let n = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + 2.0 * v[2] * v[2]).sqrt();
+                n(d) / n([b.sxx, b.syy, b.sxy])
+            }
+            _ => f64::NAN,
+        };
+        let _ = writeln!(row, " {} |", pct(rel));
+        s.push_str(&row);
+    }
+    s.push_str("\n(stresses in MPa, tension positive; – where a solver has no value)\n\n");
+    s
+}
+
+/// What to look at in a figure of the case report.
+pub fn figure_caption(case: &str, file: &str) -> String {
+    if let Some(set) = file.strip_prefix("line-").and_then(|f| f.strip_suffix(".png")) {
+        let hint = match set {
+            "lining-mid" => "wiggles come from the staircased outline of the lining",
+            "ahead-of-tip" | "through-tip" | "tip-arc" | "along-crack" => {
+                "near the crack tip (singular probes) neither solver resolves the field; judge the curves away from it"
+            }
+            "hole-edge" => {
+                "the hole edge carries the peak hoop stress; the cut-cell boundary layer shows as a small offset"
+            }
+            s if s.starts_with("across-") => {
+                "the stress jumps at the rock–lining interface in both; SPH should not smear it (no fit across it)"
+            }
+            s if s.starts_with("rock-arc") => "the arc circles the opening: the rock's response to the excavation",
+            s if s.starts_with("radial-") => {
+                "the stresses concentrate at the opening and decay outward; the first point carries the cut-cell boundary error"
+            }
+            _ => "the error panel underneath shows where they part",
+        };
+        return format!(
+            "{case}, {set}: SPH (points) and FEM (lines) σ1 and σ3 along the probe line, SPH − FEM underneath: the curves should coincide; {hint}."
+        );
+    }
+    match file {
+        "map-sph-s1.png" => format!(
+            "{case}: SPH σ1 at the particles, colours as in the FEM map (FEM 1st–99th percentile): the two maps should look alike; particles in a void are not drawn."
+        ),
+        "map-fem-s1.png" => {
+            format!(
+                "{case}: FEM σ1 on a 90 × 90 grid: the reference field, concentrations at the corners, tips and interfaces."
+            )
+        }
+        "map-error-s1.png" => format!(
+            "{case}: SPH − FEM σ1 at the probes (symmetric colour range, ±98th percentile): look for where the error concentrates (interfaces, crack tips, the staircased outline) and for a sign pattern (a bias)."
+        ),
+        _ => format!("{case}: {file}"),
+    }
+}
+
 const METHOD_NOTE: &str = "SPH values at a probe: linear moving least squares (exact for linear fields) over the solid particles of the probe's region that see the probe (no fit across the rock–lining interface or the crack), at the particles' reference positions, radius 2.5 dx. Errors: relative L2 = √Σ|σ_SPH − σ_FEM|² / √Σ|σ_FEM|² over the regular probes (in-plane tensor, Frobenius); for the lined tunnel the rock stresses are total (σ0 + increments) and the lining stresses incremental in both solvers, and the \"change\" norm divides by √Σ|σ_FEM − σ0|² (rock) instead. Probe sets: `reference/probes/<case>.csv`.";
 
-/// Writes `DIR/metrics.json`, `DIR/report.md` and `DIR/index.html` over the cases run.
-pub fn write_report(out: &Path, results: &[CaseResult], failures: &[(String, String)]) -> Result<(), VerifyError> {
+/// The Markdown of the whole run: contents, the verdict over the gates, the headline numbers, then each case.
+pub fn report_markdown(results: &[CaseResult], failures: &[(String, String)], verdict: &Verdict) -> String {
     let mut md = String::from("# iksph verify: SPH against the FEniCSx reference\n\n");
-    let _ = writeln!(md, "{METHOD_NOTE}\n");
+    let cases: Vec<String> = results.iter().map(|r| format!("[{0}](#{0})", r.metrics.case)).collect();
     let _ = writeln!(
         md,
-        "| case | dx (m) | particles | SPH wall (s) | FEM wall (s) | tensor rel. L2 (regular) | crack opening error |\n|---|---|---|---|---|---|---|"
+        "Contents: [Verdict](#verdict) · [Headline numbers](#headline-numbers){}{}\n",
+        if cases.is_empty() { "" } else { " · cases: " },
+        cases.join(" · ")
+    );
+    md.push_str(&verdict_markdown(verdict));
+    md.push_str(&headline_markdown(results, failures));
+    let _ = writeln!(md, "{METHOD_NOTE}\n");
+    for r in results {
+        md.push_str(&case_markdown(r, &format!("{}/", r.metrics.case)));
+    }
+    md
+}
+
+/// The headline numbers: one row per case, and the cases that failed.
+fn headline_markdown(results: &[CaseResult], failures: &[(String, String)]) -> String {
+    let mut md = String::from("## Headline numbers\n\n");
+    let _ = writeln!(
+        md,
+        "| case | dx (m) | particles | SPH wall (s) | FEM wall (s) | tensor rel. L2 (regular) | lining tensor rel. L2 | crack opening error |\n|---|---|---|---|---|---|---|---|"
     );
     for r in results {
         let m = &r.metrics;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {:.1} | {} | {} |",
+            "| [{}](#{}) | {} | {} | {:.1} | {:.1} | {} | {} | {} |",
+            m.case,
             m.case,
             m.dx,
             m.particles,
             m.sph_wall_s,
             m.fem_wall_s,
             pct(m.regular["all"].tensor_rel_l2),
+            m.regular.get("lining").map_or("–".into(), |g| pct(g.tensor_rel_l2)),
             m.crack_opening.as_ref().map_or("–".into(), |c| pct(c.rel_error))
         );
     }
@@ -343,9 +481,15 @@ pub fn write_report(out: &Path, results: &[CaseResult], failures: &[(String, Str
         let _ = writeln!(md, "\nFAILED {c}: {e}");
     }
     md.push('\n');
-    for r in results {
-        md.push_str(&case_markdown(r, &format!("{}/", r.metrics.case)));
-    }
+    md
+}
+
+/// Writes `DIR/metrics.json` (with `gates`: the covered gates of the verdict), `DIR/report.md` and
+/// `DIR/index.html` over the cases run.
+pub fn write_report(out: &Path, results: &[CaseResult], failures: &[(String, String)]) -> Result<(), VerifyError> {
+    let runs: Vec<_> = results.iter().map(|r| (&r.sph.scene, &r.metrics)).collect();
+    let verdict = verdict_of_reference(&runs);
+    let md = report_markdown(results, failures, &verdict);
     let p = out.join("report.md");
     std::fs::write(&p, &md).map_err(io_err(&p))?;
     let p = out.join("index.html");
@@ -354,7 +498,7 @@ pub fn write_report(out: &Path, results: &[CaseResult], failures: &[(String, Str
         .iter()
         .map(|r| (r.metrics.case.clone(), serde_json::to_value(&r.metrics).expect("metrics serialise")))
         .collect();
-    let v = serde_json::json!({"cases": all, "failures": failures});
+    let v = serde_json::json!({"cases": all, "failures": failures, "gates": verdict.covered});
     let p = out.join("metrics.json");
     std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json") + "\n").map_err(io_err(&p))?;
     Ok(())

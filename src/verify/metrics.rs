@@ -9,7 +9,7 @@ use serde_json::Value;
 
 use super::MLS_RADIUS;
 use super::fem::FemSolution;
-use super::probes::{self, Probe, ProbeKind};
+use super::probes::{self, Probe, ProbeKind, UserProbeSet};
 use super::sph_state::{SphInterpolator, SphState};
 use crate::config::{CaseSpec, Scene};
 use crate::protocol::StageSummary;
@@ -185,6 +185,103 @@ pub struct CaseMetrics {
     pub region_mismatches: Vec<String>,
     /// SPH stage summaries.
     pub stages: Vec<StageSummary>,
+    /// The user probe sets (`--probes`): reported beside the built-in sets, in no metric above and in no gate.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub user_probes: Vec<UserSetMetrics>,
+}
+
+/// The error measures of one user probe set (`iksph verify --probes FILE.csv`).
+#[derive(Debug, Clone, Serialize)]
+pub struct UserSetMetrics {
+    /// `user:<file stem>`.
+    pub set: String,
+    /// The probe file.
+    pub file: String,
+    /// Always false: the user sets enter neither the built-in metrics nor the gates.
+    pub in_gates: bool,
+    /// The error measures over the set's points.
+    pub metrics: GroupMetrics,
+}
+
+/// The SPH and FEM values at the points of a user probe set.
+pub struct UserComparison {
+    /// The set.
+    pub set: UserProbeSet,
+    /// SPH values and the fit size, per point.
+    pub sph: Vec<Option<(FieldValues, usize)>>,
+    /// FEM region and values, per point.
+    pub fem: Vec<(String, Option<FieldValues>)>,
+}
+
+impl UserComparison {
+    /// The points as probes of kind `named` in the set `user:<stem>` (ids as in the file).
+    pub fn probes(&self) -> Vec<Probe> {
+        self.set
+            .probes
+            .iter()
+            .map(|p| Probe {
+                id: p.id.clone(),
+                x: p.x,
+                y: p.y,
+                set: self.set.name.clone(),
+                kind: ProbeKind::Named,
+                region: p.region.clone(),
+                s: 0.0,
+                s_label: "-".into(),
+            })
+            .collect()
+    }
+
+    /// The set's error measures (every point counts; none is a built-in metric).
+    pub fn metrics(&self, scene: &Scene) -> UserSetMetrics {
+        let probes = self.probes();
+        let rows: Vec<(&Probe, Option<FieldValues>, Option<FieldValues>)> =
+            probes.iter().zip(&self.sph).zip(&self.fem).map(|((p, s), f)| (p, s.map(|v| v.0), f.1)).collect();
+        UserSetMetrics {
+            set: self.set.name.clone(),
+            file: self.set.file.display().to_string(),
+            in_gates: false,
+            metrics: group_metrics(scene, &rows),
+        }
+    }
+}
+
+/// Interpolates the SPH state to the points of a user set (the MLS of the point's region) and pairs
+/// it with the FEM values (evaluated under [`UserProbeSet::fem_id`]).
+pub fn compare_user(state: &SphState, fem: &FemSolution, set: &UserProbeSet) -> UserComparison {
+    let interp = SphInterpolator::new(state);
+    let sph = set.probes.iter().map(|p| interp.at(&p.region, [p.x, p.y])).collect();
+    let fem = set
+        .probes
+        .iter()
+        .map(|p| fem.values.get(&set.fem_id(p)).cloned().unwrap_or(("missing".into(), None)))
+        .collect();
+    UserComparison { set: set.clone(), sph, fem }
+}
+
+/// The values of a run that `reference/crosscheck.toml` gates, by gate name (the metrics a case has).
+pub fn gated_values(m: &CaseMetrics) -> Vec<(String, f64)> {
+    let all = &m.regular["all"];
+    let get = |map: &HashMap<String, f64>, k: &str| map.get(k).copied().unwrap_or(f64::NAN);
+    let mut v = vec![
+        ("tensor_rel_l2".to_string(), all.tensor_rel_l2),
+        ("s1_rel_l2".to_string(), get(&all.rel_l2, "s1")),
+        ("s3_rel_l2".to_string(), get(&all.rel_l2, "s3")),
+        ("max_abs_s1_over_scale".to_string(), get(&all.max_abs, "s1") / all.fem_scale),
+    ];
+    if let Some(c) = &m.crack_opening {
+        v.push(("crack_opening_abs_rel_error".into(), c.rel_error.abs()));
+    }
+    if let Some(l) = m.regular.get("lining") {
+        v.push(("lining_tensor_rel_l2".into(), l.tensor_rel_l2));
+    }
+    if let Some(r) = m.regular.get("rock").and_then(|r| r.tensor_rel_l2_change) {
+        v.push(("rock_tensor_rel_l2_change".into(), r));
+    }
+    if let Some(d) = m.displacement_rel_l2 {
+        v.push(("displacement_rel_l2".into(), d));
+    }
+    v
 }
 
 fn tensor_norm2(v: &FieldValues) -> f64 {
@@ -410,6 +507,7 @@ pub fn case_metrics(case: &str, state: &SphState, fem: &FemSolution, cmp: &Compa
         displacement_rel_l2,
         region_mismatches,
         stages: state.stages.clone(),
+        user_probes: Vec::new(),
     }
 }
 

@@ -21,6 +21,9 @@
 //!    component and of the in-plane tensor), max abs error, errors at the named
 //!    points, the crack opening; probes within the exclusion radius of a crack tip
 //!    are reported separately;
+//!    user probe files (`--probes FILE.csv`, [`probes::read_user_probes`]) add points that both
+//!    solvers evaluate the same way and that the report lists as the sets `user:<file stem>`,
+//!    outside every built-in metric and gate;
 //! 5. `DIR/<case>/probes.csv`, `DIR/<case>/metrics.json`, the plots, and over all
 //!    cases `DIR/metrics.json`, `DIR/report.md`, `DIR/index.html`.
 //!
@@ -41,15 +44,16 @@ pub mod metrics;
 pub mod mls;
 pub mod probes;
 pub mod sph_state;
+pub mod verdict;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub use case_report::{case_markdown, pct, write_probe_values, write_report};
 pub use error::VerifyError;
 pub use fem::{FemSolution, python, read_fem_csv, repo_root, solve_fem};
 pub use metrics::{
-    COMPONENTS, CaseMetrics, Comparison, CrackOpening, FieldValues, GroupMetrics, NamedPoint, case_metrics, compare,
-    group_metrics,
+    COMPONENTS, CaseMetrics, Comparison, CrackOpening, FieldValues, GroupMetrics, NamedPoint, UserComparison,
+    UserSetMetrics, case_metrics, compare, compare_user, gated_values, group_metrics,
 };
 pub use sph_state::{SphInterpolator, SphState, run_sph};
 
@@ -80,6 +84,8 @@ pub struct VerifyOptions {
     pub quiet: bool,
     /// Write the figures.
     pub plots: bool,
+    /// User probe sets, read and checked against the case's scene ([`probes::read_user_probes`]).
+    pub user_probes: Vec<probes::UserProbeSet>,
 }
 
 impl VerifyOptions {
@@ -121,6 +127,8 @@ pub struct CaseResult {
     pub fem: FemSolution,
     /// Figures written (relative to the case directory).
     pub figures: Vec<String>,
+    /// The user probe sets' values.
+    pub user: Vec<UserComparison>,
 }
 
 /// Half-size of the window shown in the maps.
@@ -161,6 +169,9 @@ pub fn run_case(case: &str, opts: &VerifyOptions, dir: &Path) -> Result<CaseResu
     let (map, map_step) = map_points(&scene);
     let mut points: Vec<(String, [f64; 2])> = probe_list.iter().map(|p| (p.id.clone(), [p.x, p.y])).collect();
     points.extend(map.iter().cloned());
+    for set in &opts.user_probes {
+        points.extend(set.probes.iter().map(|p| (set.fem_id(p), [p.x, p.y])));
+    }
     let say = |m: &str| {
         if !opts.quiet {
             eprintln!("verify {case}: {m}");
@@ -174,14 +185,16 @@ pub fn run_case(case: &str, opts: &VerifyOptions, dir: &Path) -> Result<CaseResu
     let sph = run_sph(model, !opts.quiet)?;
     say(&format!("SPH done: {} steps in {:.1} s", sph.steps, sph.wall_s));
     let comparison = compare(&sph, &fem, &probe_list);
-    let metrics = case_metrics(case, &sph, &fem, &comparison);
-    write_probe_values(&dir.join("probes.csv"), &comparison)?;
+    let mut metrics = case_metrics(case, &sph, &fem, &comparison);
+    let user: Vec<UserComparison> = opts.user_probes.iter().map(|set| compare_user(&sph, &fem, set)).collect();
+    metrics.user_probes = user.iter().map(|u| u.metrics(&scene)).collect();
+    write_probe_values(&dir.join("probes.csv"), &comparison, &user)?;
     let text = serde_json::to_string_pretty(&metrics).expect("metrics serialise");
     let mpath = dir.join("metrics.json");
     std::fs::write(&mpath, text + "\n").map_err(io_err(&mpath))?;
     let figures =
         if opts.plots { case_report::write_figures(dir, &sph, &fem, &comparison, &map, map_step)? } else { Vec::new() };
-    Ok(CaseResult { metrics, comparison, sph, fem, figures })
+    Ok(CaseResult { metrics, comparison, sph, fem, figures, user })
 }
 
 /// The outcome of `iksph verify` over its cases.
@@ -192,10 +205,44 @@ pub struct VerifyRun {
     pub failures: Vec<(String, VerifyError)>,
 }
 
-/// `iksph verify [CASE...] [--dx DX] [--kernel K] [--set KEY=VALUE ...] [--out DIR]`.
+/// The user probe sets of `--probes` for the one case they belong to, read and checked before any
+/// work (a bad file is [`VerifyError::Input`] naming the file and the line).
+pub fn user_probe_sets(
+    cases: &[String],
+    files: &[PathBuf],
+    opts: &VerifyOptions,
+) -> Result<Vec<probes::UserProbeSet>, VerifyError> {
+    if files.is_empty() {
+        return Ok(Vec::new());
+    }
+    let [case] = cases else {
+        return Err(VerifyError::Input(format!(
+            "--probes gives points of one case's model; name exactly one case (got {})",
+            cases.join(", ")
+        )));
+    };
+    let scene = case_scene(case, opts)?;
+    let mut sets: Vec<probes::UserProbeSet> = Vec::new();
+    for f in files {
+        let set = probes::read_user_probes(f, &scene).map_err(VerifyError::Input)?;
+        if let Some(other) = sets.iter().find(|s| s.name == set.name) {
+            return Err(VerifyError::Input(format!(
+                "{}: the set {} is already given by {} (the file stem names the set)",
+                f.display(),
+                set.name,
+                other.file.display()
+            )));
+        }
+        sets.push(set);
+    }
+    Ok(sets)
+}
+
+/// `iksph verify [CASE...] [--dx DX] [--kernel K] [--set KEY=VALUE ...] [--probes FILE.csv ...] [--out DIR]`.
 ///
 /// `cases` empty: crack-block and lined-tunnel; `all`: every case with a FEM reference.
-/// An error before any case runs (unknown case, missing venv, output directory) or in
+/// `probe_files` (one case only): user probe sets, checked before anything runs or is written.
+/// An error before any case runs (unknown case, bad probe file, missing venv, output directory) or in
 /// writing the report is `Err`; a case that fails is a failure of the run (the other
 /// cases still run). The error bounds are the tests' business.
 pub fn verify_command(
@@ -203,6 +250,7 @@ pub fn verify_command(
     dx: Option<f64>,
     kernel: Option<String>,
     overrides: &[String],
+    probe_files: &[PathBuf],
     out: &Path,
     quiet: bool,
 ) -> Result<VerifyRun, VerifyError> {
@@ -221,8 +269,10 @@ pub fn verify_command(
             )));
         }
     }
+    let mut opts =
+        VerifyOptions { dx, kernel, overrides: overrides.to_vec(), quiet, plots: true, ..Default::default() };
+    opts.user_probes = user_probe_sets(&names, probe_files, &opts)?;
     python()?;
-    let opts = VerifyOptions { dx, kernel, overrides: overrides.to_vec(), quiet, plots: true };
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let mut results = Vec::new();
     let mut failures = Vec::new();

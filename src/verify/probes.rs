@@ -179,6 +179,138 @@ pub fn set_names(probes: &[Probe]) -> Vec<String> {
     names
 }
 
+/// The solid regions of a case, the names a user probe file may give in its `region` column.
+pub fn solid_regions(case: &CaseSpec) -> &'static [&'static str] {
+    match case {
+        CaseSpec::Kirsch { .. } => &["rock"],
+        CaseSpec::CrackBlock { .. } => &["block"],
+        CaseSpec::LinedCircular { .. } | CaseSpec::LinedTunnel { .. } => &["lining", "rock"],
+    }
+}
+
+/// One point of a user probe file (`iksph verify --probes FILE.csv`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UserProbe {
+    /// The id given in the file.
+    pub id: String,
+    /// Position (m).
+    pub x: f64,
+    /// Position (m).
+    pub y: f64,
+    /// The region the SPH interpolates from: the file's `region`, else the region at the point.
+    pub region: String,
+    /// The line of the file.
+    pub line: u64,
+}
+
+/// The points of one user probe file: the set `user:<file stem>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UserProbeSet {
+    /// `user:<file stem>`.
+    pub name: String,
+    /// The file read.
+    pub file: PathBuf,
+    /// The points in file order.
+    pub probes: Vec<UserProbe>,
+}
+
+impl UserProbeSet {
+    /// The id under which the FEM evaluates a point (`user:<stem>:<id>`, apart from the built-in probes).
+    pub fn fem_id(&self, p: &UserProbe) -> String {
+        format!("{}:{}", self.name, p.id)
+    }
+}
+
+/// The columns of a user probe file: `id`, `x`, `y` required, `region` optional.
+const USER_COLUMNS: [&str; 4] = ["id", "x", "y", "region"];
+
+/// Reads a user probe file `id,x,y[,region]` (header required) for `scene`, refusing (with the
+/// file and the line) missing or unknown columns, empty ids, non-numeric or non-finite coordinates,
+/// duplicate ids, points outside the model rectangle or in a void, and region names the case lacks.
+pub fn read_user_probes(path: &Path, scene: &Scene) -> Result<UserProbeSet, String> {
+    let f = path.display();
+    let case = scene.case.as_ref().ok_or_else(|| format!("{f}: scene \"{}\" has no [case]", scene.name))?;
+    let stem = path.file_stem().and_then(|s| s.to_str()).filter(|s| !s.is_empty());
+    let stem = stem.ok_or_else(|| format!("{f}: the file name needs a stem (it names the set user:<stem>)"))?;
+    let mut r = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_path(path)
+        .map_err(|e| format!("cannot read {f}: {e}"))?;
+    let header: Vec<String> = r.headers().map_err(|e| format!("{f} line 1: {e}"))?.iter().map(String::from).collect();
+    let mut col = [None; 4];
+    for (i, h) in header.iter().enumerate() {
+        let k = USER_COLUMNS.iter().position(|c| c == h).ok_or_else(|| {
+            format!("{f} line 1: unknown column '{h}' (the header is id,x,y with an optional region)")
+        })?;
+        if col[k].replace(i).is_some() {
+            return Err(format!("{f} line 1: column '{h}' appears twice"));
+        }
+    }
+    let missing: Vec<&str> = (0..3).filter(|&k| col[k].is_none()).map(|k| USER_COLUMNS[k]).collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "{f} line 1: the header lacks the column(s) {} (required: id,x,y; optional: region; got '{}')",
+            missing.join(", "),
+            header.join(",")
+        ));
+    }
+    let (hw, hh) = (0.5 * scene.domain.width, 0.5 * scene.domain.height);
+    let known = solid_regions(case);
+    let mut probes: Vec<UserProbe> = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| format!("{f}: {e}"))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let at = format!("{f} line {line}");
+        if rec.len() != header.len() {
+            return Err(format!("{at}: {} fields, the header has {}", rec.len(), header.len()));
+        }
+        let field = |k: usize| col[k].map_or("", |i| &rec[i]);
+        let id = field(0).to_string();
+        if id.is_empty() {
+            return Err(format!("{at}: empty id"));
+        }
+        let num = |k: usize| -> Result<f64, String> {
+            let t = field(k);
+            let v: f64 = t.parse().map_err(|_| format!("{at}: {} = '{t}' is not a number", USER_COLUMNS[k]))?;
+            if v.is_finite() { Ok(v) } else { Err(format!("{at}: {} = '{t}' is not finite", USER_COLUMNS[k])) }
+        };
+        let (x, y) = (num(1)?, num(2)?);
+        if let Some(first) = probes.iter().find(|p| p.id == id) {
+            return Err(format!("{at}: id '{id}' is already used on line {}", first.line));
+        }
+        if x.abs() > hw || y.abs() > hh {
+            return Err(format!(
+                "{at}: ({x}, {y}) is outside the model (|x| ≤ {hw} m, |y| ≤ {hh} m: the {} m × {} m domain)",
+                scene.domain.width, scene.domain.height
+            ));
+        }
+        let here = region_of(scene, [x, y]);
+        if here == "outside" {
+            return Err(format!(
+                "{at}: ({x}, {y}) lies in a void of {} (excavation, hole or crack line): no solid to interpolate from",
+                case.kind_name()
+            ));
+        }
+        let region = match field(3) {
+            "" => here.to_string(),
+            r if known.contains(&r) => r.to_string(),
+            r => {
+                return Err(format!(
+                    "{at}: region '{r}' is not a region of {} (known: {})",
+                    case.kind_name(),
+                    known.join(", ")
+                ));
+            }
+        };
+        probes.push(UserProbe { id, x, y, region, line });
+    }
+    if probes.is_empty() {
+        return Err(format!("{f}: no probes after the header"));
+    }
+    Ok(UserProbeSet { name: format!("user:{stem}"), file: path.to_path_buf(), probes })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -306,5 +438,63 @@ mod tests {
         assert!(p.iter().filter(|q| q.set == "ahead-of-tip" && q.kind == ProbeKind::Regular).count() >= 8);
         // no probe on the crack line itself
         assert!(p.iter().all(|q| !(q.y == 0.0 && q.x.abs() < a)));
+    }
+
+    fn user_file(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    fn refused(case: &str, text: &str, expected: &[&str]) {
+        let scene = Scene::from_toml(builtin::scene_text(case).unwrap(), &[]).unwrap();
+        let (_dir, path) = user_file("mine.csv", text);
+        let e = read_user_probes(&path, &scene).expect_err(text);
+        assert!(e.contains(&path.display().to_string()), "{e}");
+        for x in expected {
+            assert!(e.contains(x), "{text:?}: message {e:?} lacks {x:?}");
+        }
+    }
+
+    #[test]
+    fn user_probes_are_read_with_their_regions() {
+        let scene = Scene::from_toml(builtin::scene_text("lined-tunnel").unwrap(), &[]).unwrap();
+        let (_dir, path) =
+            user_file("gauges.csv", "id, x, y, region\ng1, 0.0, 5.0,\ng2, 0.0, 3.6, lining\ng3, 8, 0, rock\n");
+        let set = read_user_probes(&path, &scene).unwrap();
+        assert_eq!(set.name, "user:gauges");
+        let regions: Vec<&str> = set.probes.iter().map(|p| p.region.as_str()).collect();
+        assert_eq!(regions, ["rock", "lining", "rock"]);
+        assert_eq!(set.probes.iter().map(|p| p.line).collect::<Vec<_>>(), [2, 3, 4]);
+        assert_eq!(set.fem_id(&set.probes[0]), "user:gauges:g1");
+        let (_d, no_region) = user_file("b.csv", "y,id,x\n0.05,a,0.2\n");
+        let b =
+            read_user_probes(&no_region, &Scene::from_toml(builtin::scene_text("crack-block").unwrap(), &[]).unwrap())
+                .unwrap();
+        assert_eq!((b.probes[0].x, b.probes[0].y, b.probes[0].region.as_str()), (0.2, 0.05, "block"));
+    }
+
+    #[test]
+    fn bad_user_probe_files_are_refused_with_the_line() {
+        refused("crack-block", "id,x\na,0.1\n", &["line 1", "lacks the column(s) y"]);
+        refused("crack-block", "a,0.1,0.2\n", &["line 1", "unknown column 'a'"]);
+        refused("crack-block", "id,x,y,regoin\na,0.1,0.2,block\n", &["line 1", "unknown column 'regoin'"]);
+        refused("crack-block", "id,x,y\na,0.1,0.2\nb,0.1,abc\n", &["line 3", "y = 'abc' is not a number"]);
+        refused("crack-block", "id,x,y\na,NaN,0.2\n", &["line 2", "x = 'NaN' is not finite"]);
+        refused("crack-block", "id,x,y\na,inf,0.2\n", &["line 2", "not finite"]);
+        refused(
+            "crack-block",
+            "id,x,y\na,0.1,0.2\nb,0.1,0.3\na,0.2,0.2\n",
+            &["line 4", "id 'a' is already used on line 2"],
+        );
+        refused("crack-block", "id,x,y\na,0.1,0.2\nb,0.6,0.0\n", &["line 3", "outside the model"]);
+        refused("crack-block", "id,x,y\na,0.05,0\n", &["line 2", "void", "crack-block"]);
+        refused("kirsch", "id,x,y\na,0.5,0.5\n", &["line 2", "void", "kirsch"]);
+        refused("lined-tunnel", "id,x,y\na,0,0\n", &["line 2", "void"]);
+        refused("lined-tunnel", "id,x,y,region\na,8,0,concrete\n", &["line 2", "region 'concrete'", "lining, rock"]);
+        refused("crack-block", "id,x,y\na,0.1\n", &["line 2", "2 fields, the header has 3"]);
+        refused("crack-block", "id,x,y\n,0.1,0.2\n", &["line 2", "empty id"]);
+        refused("crack-block", "id,x,y\n", &["no probes"]);
     }
 }
