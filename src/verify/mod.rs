@@ -25,7 +25,8 @@
 //!    solvers evaluate the same way and that the report lists as the sets `user:<file stem>`,
 //!    outside every built-in metric and gate;
 //! 5. `DIR/<case>/probes.csv`, `DIR/<case>/metrics.json`, the plots, and over all
-//!    cases `DIR/metrics.json`, `DIR/report.md`, `DIR/index.html`.
+//!    cases `DIR/metrics.json`, `DIR/report.md`, `DIR/index.html`; the report leads with the
+//!    verdict over the gates of `reference/crosscheck.toml` that the run covers ([`verdict`]).
 //!
 //! Stress conventions agree between the two (case-json.md): lined-tunnel rock
 //! stresses are total (σ0 + increments), lining stresses incremental (born

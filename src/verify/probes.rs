@@ -18,6 +18,9 @@
 //! Probes meant to lie on a face (the lining's inner face, the rock–lining
 //! interface, the hole edge, the crack face) sit [`FACE_OFFSET`] inside the solid
 //! they belong to, so that both solvers put them in the same region.
+//!
+//! User probe files (`iksph verify CASE --probes FILE.csv`, [`read_user_probes`]) have the columns
+//! `id,x,y` and an optional `region`; their points are checked against the case's model before any work.
 
 use std::path::{Path, PathBuf};
 
