@@ -49,7 +49,8 @@ pub const DEFAULT_REPEAT: usize = 3;
 pub fn default_levels(case: &str) -> Vec<f64> {
     match case {
         "crack-block" => vec![0.05, 0.025, 0.0125, 0.01, 0.005],
-        "lined-tunnel" => vec![1.0, 0.75, 0.5, 0.4],
+        // from one particle layer across the 0.6 m lining (coarser is refused) to two
+        "lined-tunnel" => vec![0.6, 0.5, 0.4, 0.3],
         _ => vec![0.4, 0.3, 0.2, 0.1],
     }
 }
