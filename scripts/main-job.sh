@@ -2,7 +2,8 @@
 # The main job of the README: builds everything, installs the FEniCSx
 # environment if missing, and writes the default comparison report (SPH against
 # FEM for the design cases crack-block and lined-tunnel, and for lined-circular and
-# kirsch, which have exact solutions too) under reports/latest/.
+# kirsch, which have exact solutions too) under reports/latest/, and the CI-gated
+# configurations under reports/gates/.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -10,4 +11,10 @@ bash scripts/setup-python.sh
 export IKSPH_PYTHON_VENV="$ROOT/.venv/bin/python"
 cargo build --release --locked
 ./target/release/iksph verify crack-block lined-tunnel lined-circular kirsch --out reports/latest "$@"
+# the gated configurations of reference/crosscheck.toml: their reports carry the verdict of every CI gate
+./target/release/iksph verify crack-block --set domain.dx=0.005 --set solver.tolerance=1e-3 \
+    --out reports/gates/crack-block --quiet
+./target/release/iksph verify lined-tunnel --set domain.width=30.0 --set domain.height=30.0 \
+    --set domain.dx=0.3 --set solver.tolerance=1e-3 --out reports/gates/lined-tunnel --quiet
 echo "report: $ROOT/reports/latest/index.html"
+echo "gates:  $ROOT/reports/gates/crack-block/index.html, $ROOT/reports/gates/lined-tunnel/index.html"
