@@ -112,7 +112,8 @@ fn relaxation_report() {
         let mut sim = pool.install(|| simulation(KIRSCH_12));
         let n = sim.model.particles.len();
         let (cpu0, t0) = (process_cpu_seconds(), Instant::now());
-        let summary = pool.install(|| protocol::run(&mut sim, &mut Silent).stages).expect("the kirsch model relaxes");
+        let summary =
+            pool.install(|| protocol::run(&mut sim, &mut Silent).into_result()).expect("the kirsch model relaxes");
         let wall = t0.elapsed().as_secs_f64();
         let cpu = process_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
         let steps: u64 = summary.iter().map(|s| s.steps).sum();

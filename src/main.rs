@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 
 use iksph::config::builtin;
 use iksph::config::{InSitu, Scene};
-use iksph::io::run::{RunSummary, RunWriter, write_summary};
+use iksph::io::run::{OutputDir, OutputDirError, RunSummary, RunWriter, StoppedStage, write_summary};
 use iksph::model::Model;
 use iksph::protocol::{self, FractureResult, Observer, StageSummary, StepReport};
 use iksph::sph::kernel::KERNELS;
@@ -48,6 +48,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Replace a non-empty output directory (only once the new run has finished).
+        #[arg(long)]
+        force: bool,
     },
     /// Cross-check SPH against the FEniCSx reference on common probes and write a report
     /// (default cases: crack-block and lined-tunnel; `all` adds lined-circular and kirsch).
@@ -108,6 +111,8 @@ enum SceneAction {
 const BAD_INPUT: u8 = 2;
 /// Exit code for a run stopped by the solver (blow-up, step limit) or a failed FEM reference.
 const SOLVER_STOPPED: u8 = 3;
+/// Exit code for a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
+const INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -131,7 +136,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Run { scene, out, set, quiet } => run(&scene, out, &set, quiet),
+        Command::Run { scene, out, set, quiet, force } => run(&scene, out, &set, quiet, force),
         Command::Verify { cases, dx, kernel, set, probes, out, quiet } => {
             match verify::verify_command(&cases, dx, kernel, &set, &probes, &out, quiet) {
                 Ok(run) => {
@@ -186,7 +191,7 @@ fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Scene, String>
     Scene::from_toml(&text, overrides).map_err(|e| e.to_string())
 }
 
-fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bool) -> ExitCode {
+fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bool, force: bool) -> ExitCode {
     let scene = match load_scene(name_or_path, overrides) {
         Ok(s) => s,
         Err(e) => return bad_input(&e),
@@ -200,14 +205,25 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         Ok(p) => p,
         Err(e) => return bad_input(&format!("solver.threads = {threads}: {e}")),
     };
-    let dir = out.unwrap_or_else(|| PathBuf::from("reports/runs").join(&scene.name));
+    let target = out.unwrap_or_else(|| PathBuf::from("reports/runs").join(&scene.name));
+    let out_dir = match OutputDir::prepare(&target, force) {
+        Ok(d) => d,
+        Err(e @ (OutputDirError::NotEmpty(_) | OutputDirError::NoName(_))) => return bad_input(&e.to_string()),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    // SIGINT / SIGTERM: the run stops after its current step and keeps what it has
+    let _ = ctrlc::set_handler(protocol::request_stop);
+    let dir = out_dir.work().to_path_buf();
     let started = Instant::now();
     pool.install(|| {
         let mut sim = Simulation::new(model);
         let mut writer = match RunWriter::create(&dir, &sim, quiet) {
             Ok(w) => w,
             Err(e) => {
-                eprintln!("error: cannot write {}: {e}", dir.display());
+                eprintln!("error: cannot write into {}: {e}", dir.display());
                 return ExitCode::FAILURE;
             }
         };
@@ -215,16 +231,16 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         let mut tracker = StageTracker { inner: &mut writer, stage: String::new() };
         let outcome = protocol::run(&mut sim, &mut tracker);
         let stopped_in = tracker.stage;
-        let mut error = None;
+        let interrupted = matches!(outcome.error, Some(SolverError::Interrupted { .. }));
         let mut last_good = None;
-        let stages = match outcome.stages {
-            Ok(s) => s,
-            Err(e) => {
-                last_good = writer.keep_last_good().ok().flatten();
-                error = Some(e);
-                Vec::new()
+        if outcome.error.is_some() {
+            if interrupted {
+                writer.checkpoint(&sim);
             }
-        };
+            last_good = writer.keep_last_good().ok().flatten();
+        }
+        let stages = outcome.stages;
+        let error = outcome.error;
         let io = writer.finish();
         let p = &sim.model.particles;
         let summary = RunSummary {
@@ -245,6 +261,12 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             stages: stages.clone(),
             steps: sim.step,
             wall_time_s: started.elapsed().as_secs_f64(),
+            status: match (&error, interrupted) {
+                (None, _) => "complete",
+                (Some(_), true) => "interrupted",
+                (Some(_), false) => "failed",
+            },
+            stopped_in: error.as_ref().map(|e| StoppedStage { name: stopped_in.clone(), reason: e.to_string() }),
             error: error.as_ref().map(|e| e.to_string()),
             fracture: outcome.fracture.clone(),
         };
@@ -255,7 +277,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             return ExitCode::FAILURE;
         }
         if let Err(e) = io.and_then(|_| write_summary(&dir, &summary)) {
-            eprintln!("error: cannot write {}: {e}", dir.display());
+            eprintln!("error: cannot write into {}: {e}", dir.display());
             return ExitCode::FAILURE;
         }
         if !quiet {
@@ -270,11 +292,24 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         if let Some(e) = &error {
             eprintln!("error: {e}");
         }
+        // only a finished run takes the output directory's name; a stopped one stays incomplete
+        let dir = if error.is_none() {
+            match out_dir.finish() {
+                Ok(d) => d,
+                Err(e) => {
+                    eprintln!("error: cannot move {} to {}: {e}", dir.display(), target.display());
+                    return ExitCode::FAILURE;
+                }
+            }
+        } else {
+            dir
+        };
         let pvd = dir.join(format!("{}.pvd", sim.model.scene.name));
         println!("output: {} (open {} in ParaView)", dir.display(), pvd.display());
         let stop = error.as_ref().map(|e| (e, stopped_in.as_str(), last_good.as_deref()));
         println!("result: {}", result_line(&stages, outcome.fracture.as_ref(), stop));
         match error {
+            Some(SolverError::Interrupted { .. }) => ExitCode::from(INTERRUPTED),
             Some(_) => ExitCode::from(SOLVER_STOPPED),
             None => ExitCode::SUCCESS,
         }
@@ -340,6 +375,7 @@ fn result_line(
                 (stage.clone(), format!("step limit {steps}, residual {residual:.1e} > {tolerance:.0e}"))
             }
             SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
+            SolverError::Interrupted { stage, step } => (stage.clone(), format!("interrupted after step {step}")),
         };
         let good = last_good
             .map_or("no last-good.vtu (no checkpoint yet)".to_string(), |p| format!("last good state {}", p.display()));

@@ -15,7 +15,7 @@ fn run(name: &str, overrides: &[&str]) -> Simulation {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let scene = Scene::from_toml(text, &overrides).expect("valid scene");
     let mut sim = Simulation::new(Model::build(&scene).expect("model"));
-    protocol::run(&mut sim, &mut Silent).stages.expect("converges");
+    protocol::run(&mut sim, &mut Silent).into_result().expect("converges");
     sim
 }
 

@@ -79,8 +79,11 @@ fn a_step_limit_stops_the_run_with_a_message() {
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.contains("solver.max_steps = 5"), "{err}");
-    let summary = std::fs::read_to_string(dir.path().join("r/summary.json")).unwrap();
-    assert!(summary.contains("step limit"));
+    // a stopped run stays in its own incomplete directory, with its last good state
+    assert!(!dir.path().join("r").exists(), "a stopped run must not take the output directory's name");
+    let summary = std::fs::read_to_string(dir.path().join("r.incomplete/summary.json")).unwrap();
+    assert!(summary.contains("step limit") && summary.contains("\"status\": \"failed\""), "{summary}");
+    assert!(dir.path().join("r.incomplete/last-good.vtu").exists());
 }
 
 #[test]

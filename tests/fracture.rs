@@ -36,7 +36,10 @@ fn run_scene(scene: &Scene) -> Finished {
     pool.install(|| {
         let mut sim = Simulation::new(Model::build(scene).unwrap());
         let outcome = protocol::run(&mut sim, &mut Silent);
-        let stages = outcome.stages.unwrap_or_else(|e| panic!("{e}"));
+        if let Some(e) = &outcome.error {
+            panic!("{e}");
+        }
+        let stages = outcome.stages;
         let fracture = outcome.fracture.expect("a fracturing scene has a fracture result");
         Finished { sim, stages, fracture }
     })

@@ -154,7 +154,7 @@ fn p_wave_errors(kernel: &str) -> (f64, f64) {
     let cols = vec![g.column(g.x1), g.column(g.x2)];
     let (nx, ny) = (sim.model.lattice.nx, sim.model.lattice.ny);
     let mut st = Stations { columns: cols.clone(), nx, ny, times: vec![], vx: vec![vec![]; 2] };
-    protocol::run(&mut sim, &mut st).stages.expect("the pulse runs");
+    protocol::run(&mut sim, &mut st).into_result().expect("the pulse runs");
     let a1 = arrival(&st.times, &st.vx[0], ends[0]);
     let a2 = arrival(&st.times, &st.vx[1], ends[1]);
     let distance = g.column_x(cols[1]) - g.column_x(cols[0]);
@@ -244,7 +244,7 @@ fn uniaxial_strain_is_uniform_at_every_particle() {
     let (t, nu) = (-1.0e6, 0.25);
     let text = block(nu, "", [ROLLER, ROLLER, FIXED, &traction([0.0, t])]);
     let mut sim = sim_from(&text, &[]);
-    let summary = protocol::run(&mut sim, &mut Silent).stages.expect("relaxes");
+    let summary = protocol::run(&mut sim, &mut Silent).into_result().expect("relaxes");
     let lateral = nu / (1.0 - nu) * t;
     let d = max_deviation(&sim, [lateral, t, 0.0, lateral]);
     eprintln!("uniaxial strain: {} steps, max deviation / |t| = {:?}", summary[0].steps, d.map(|x| x / t.abs()));
@@ -280,7 +280,7 @@ fn run_on_threads(threads: usize) -> (Simulation, u64) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut sim = sim_from(&determinism_scene(), &[]);
-        let summary = protocol::run(&mut sim, &mut Silent).stages.expect("relaxes");
+        let summary = protocol::run(&mut sim, &mut Silent).into_result().expect("relaxes");
         let steps = summary.iter().map(|s| s.steps).sum();
         (sim, steps)
     })
@@ -349,7 +349,7 @@ const BIAXIAL_TOP: [f64; 2] = [0.0, -1.0e6];
 fn absurd_cfl_is_reported_as_blow_up() {
     let text = block(0.25, "", [ROLLER, &traction(BIAXIAL_RIGHT), ROLLER, &traction(BIAXIAL_TOP)]);
     let mut sim = sim_from(&text, &["solver.kernel=wendland-c2", "solver.cfl=2.0"]);
-    let err = protocol::run(&mut sim, &mut Silent).stages.expect_err("CFL 2 must blow up");
+    let err = protocol::run(&mut sim, &mut Silent).into_result().expect_err("CFL 2 must blow up");
     let what = check_blow_up(&sim, err);
     eprintln!("cfl 1.0: blow-up at step {}: {what}", sim.step);
 }
@@ -361,7 +361,7 @@ fn absurd_cfl_is_reported_as_blow_up() {
 fn overload_is_reported_as_blow_up_not_nan() {
     let text = block(0.25, "", [ROLLER, &traction(BIAXIAL_RIGHT), ROLLER, &traction([0.0, -5.0e9])]);
     let mut sim = sim_from(&text, &["solver.cfl=1.0"]);
-    let err = protocol::run(&mut sim, &mut Silent).stages.expect_err("a 50 % strain load must blow up");
+    let err = protocol::run(&mut sim, &mut Silent).into_result().expect_err("a 50 % strain load must blow up");
     let what = check_blow_up(&sim, err);
     eprintln!("overload: blow-up at step {}: {what}", sim.step);
 }
@@ -380,7 +380,7 @@ fn unsupported_load_is_an_error() {
     let model = scene.map_err(|e| e.0).and_then(|s| Model::build(&s).map_err(|e| e.to_string()));
     let Ok(model) = model else { return }; // refused up front: fine
     let mut sim = Simulation::new(model);
-    match protocol::run(&mut sim, &mut Silent).stages {
+    match protocol::run(&mut sim, &mut Silent).into_result() {
         Err(e @ SolverError::BlowUp { .. }) => {
             check_blow_up(&sim, e);
         }
@@ -408,7 +408,7 @@ fn self_equilibrated_free_block_relaxes() {
     let p0 = 1.0e6;
     let text = block(0.25, "", [&traction([p0, 0.0]), &traction([-p0, 0.0]), FREE, FREE]);
     let mut sim = sim_from(&text, &[]);
-    let summary = protocol::run(&mut sim, &mut Silent).stages.expect("balanced loads relax");
+    let summary = protocol::run(&mut sim, &mut Silent).into_result().expect("balanced loads relax");
     let d = max_deviation(&sim, [-p0, 0.0, 0.0, -0.25 * p0]);
     let p = &sim.model.particles;
     let mean_ux = (0..p.len()).map(|i| p.displacement(i)[0]).sum::<f64>() / p.len() as f64;
@@ -428,7 +428,7 @@ fn self_equilibrated_free_block_relaxes() {
 fn step_limit_is_reported() {
     let text = block(0.25, "", [ROLLER, &traction(BIAXIAL_RIGHT), ROLLER, &traction(BIAXIAL_TOP)]);
     let mut sim = sim_from(&text, &["solver.max_steps=10", "solver.tolerance=1e-12"]);
-    match protocol::run(&mut sim, &mut Silent).stages {
+    match protocol::run(&mut sim, &mut Silent).into_result() {
         Err(SolverError::StepLimit { stage, steps, residual, tolerance }) => {
             assert_eq!(stage, "load");
             assert_eq!(steps, 10);
@@ -455,7 +455,7 @@ fn near_incompressible_block_relaxes_to_uniform_stress() {
     let nu = 0.49;
     let text = block(nu, "", [ROLLER, &traction(BIAXIAL_RIGHT), ROLLER, &traction(BIAXIAL_TOP)]);
     let mut sim = sim_from(&text, &["solver.cfl=0.3"]);
-    let summary = protocol::run(&mut sim, &mut Silent).stages.expect("relaxes without blow-up");
+    let summary = protocol::run(&mut sim, &mut Silent).into_result().expect("relaxes without blow-up");
     let (sx, sy) = (BIAXIAL_RIGHT[0], BIAXIAL_TOP[1]);
     let d = max_deviation(&sim, [sx, sy, 0.0, nu * (sx + sy)]);
     eprintln!("nu = 0.49: {} steps, max deviation / |σ_yy| = {:?}", summary[0].steps, d.map(|x| x / sy.abs()));
@@ -512,7 +512,7 @@ fn soft_stiff_pair_stays_stable_under_sudden_load() {
     let mut sim = sim_from(&layers("mode = \"dynamic\"\nduration = 0.06\n"), &[]);
     let (nx, n) = (sim.model.lattice.nx, sim.model.particles.len());
     let mut watch = EnergyWatch { top_row: n - nx..n, max_ke: 0.0, max_settlement: 0.0 };
-    protocol::run(&mut sim, &mut watch).stages.expect("no blow-up");
+    protocol::run(&mut sim, &mut watch).into_result().expect("no blow-up");
     let us = layer_static_top_displacement();
     let ke_bound = LAYER_LOAD.abs() * 1.0 * us / 2.0;
     eprintln!(
@@ -558,7 +558,7 @@ fn soft_stiff_pair_stays_stable_under_sudden_load() {
 #[ignore = "known limitation: near zero-energy odd-even mode stalls relaxation at a stiffness contrast of 1000 (see README, Limitations)"]
 fn soft_over_stiff_relaxes_to_uniform_vertical_stress() {
     let mut sim = sim_from(&layers("max_steps = 20000\n"), &[]);
-    let result = protocol::run(&mut sim, &mut Silent).stages;
+    let result = protocol::run(&mut sim, &mut Silent).into_result();
     let t = LAYER_LOAD;
     let d = max_deviation(&sim, [t / 3.0, t, 0.0, t / 3.0]);
     eprintln!("soft over stiff: {result:?}, {} steps, max deviation / |t| = {:?}", sim.step, d.map(|x| x / t.abs()));

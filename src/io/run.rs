@@ -194,6 +194,9 @@ struct HistoryRow<'a> {
     load: f64,
 }
 
+/// The columns of `history.csv`, in the order of [`HistoryRow`]'s fields.
+const HISTORY_COLUMNS: [&str; 6] = ["step", "time", "stage", "kinetic_energy", "residual", "load"];
+
 /// Observer that writes the output directory of a run.
 pub struct RunWriter {
     dir: PathBuf,
@@ -230,7 +233,10 @@ impl RunWriter {
     /// Creates the directory and the history file.
     pub fn create(dir: &Path, sim: &Simulation, quiet: bool) -> io::Result<RunWriter> {
         std::fs::create_dir_all(dir)?;
-        let history = csv::Writer::from_path(dir.join("history.csv"))?;
+        // the header at once, so that a run stopped before its first row still has a readable history
+        let mut history = csv::WriterBuilder::new().has_headers(false).from_path(dir.join("history.csv"))?;
+        history.write_record(HISTORY_COLUMNS)?;
+        history.flush()?;
         let out = &sim.model.scene.output;
         let progress = if quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
         progress.set_style(
@@ -286,8 +292,10 @@ impl RunWriter {
 
     /// Writes the initial state.
     pub fn initial(&mut self, sim: &Simulation) {
+        let info = SnapshotInfo { stage_ordinal: 0.0, ..SnapshotInfo::of(sim, -1, "initial") };
+        // a stop before the first periodic checkpoint still has a last good state
+        self.checkpoint = Some((sim.model.particles.clone(), info.clone()));
         if self.stage_snapshots {
-            let info = SnapshotInfo { stage_ordinal: 0.0, ..SnapshotInfo::of(sim, -1, "initial") };
             let result = self.snapshot(sim, "initial", &info).and_then(|file| {
                 self.stage_series.push((0.0, file));
                 self.write_series("", &self.stage_series)
@@ -296,7 +304,16 @@ impl RunWriter {
         }
     }
 
-    /// After a blow-up: writes the last checkpoint as `last-good.vtu`.
+    /// Keeps the current state as the checkpoint that [`RunWriter::keep_last_good`] writes.
+    pub fn checkpoint(&mut self, sim: &Simulation) {
+        let info = SnapshotInfo {
+            load_case: self.cases as i32,
+            ..SnapshotInfo::of(sim, self.stage_index as i32, &self.stage)
+        };
+        self.checkpoint = Some((sim.model.particles.clone(), info));
+    }
+
+    /// After a solver stop: writes the last checkpoint as `last-good.vtu`.
     pub fn keep_last_good(&mut self) -> io::Result<Option<PathBuf>> {
         match &self.checkpoint {
             Some((p, info)) => {
@@ -439,11 +456,101 @@ pub struct RunSummary {
     pub residual: f64,
     /// Wall time of the whole run (s).
     pub wall_time_s: f64,
+    /// "complete", "failed" (the solver stopped) or "interrupted" (SIGINT, SIGTERM).
+    pub status: &'static str,
+    /// The stage in which a failed or interrupted run stopped, and why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_in: Option<StoppedStage>,
     /// Error that stopped the run, if any.
     pub error: Option<String>,
     /// Failures and critical pressures (fracturing scenes).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fracture: Option<FractureResult>,
+}
+
+/// Where and why a run stopped early.
+#[derive(Debug, Clone, Serialize)]
+pub struct StoppedStage {
+    /// The stage's name.
+    pub name: String,
+    /// Why it stopped.
+    pub reason: String,
+}
+
+/// The output directory of a run, written so that a finished result is never mixed with
+/// or lost to another run: the run writes into the sibling `<out>.incomplete`, which is
+/// renamed to `<out>` when the run finishes; a failed or interrupted run leaves its own
+/// `<out>.incomplete` (its `summary.json` says why) and never touches `<out>`. A non-empty
+/// `<out>` is refused unless `force`, which replaces it only once the new run has finished.
+#[derive(Debug)]
+pub struct OutputDir {
+    target: PathBuf,
+    work: PathBuf,
+}
+
+/// Why an output directory cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputDirError {
+    /// The target holds an earlier result.
+    #[error("--out {} is not empty (an earlier result); choose another directory or pass --force to replace it", .0.display())]
+    NotEmpty(PathBuf),
+    /// The target has no directory name (e.g. `.` or `/`).
+    #[error("--out {} names no directory; give a directory name", .0.display())]
+    NoName(PathBuf),
+    /// A file-system error, with the path.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The error.
+        source: io::Error,
+    },
+}
+
+impl OutputDir {
+    /// Checks `target` and creates the empty work directory beside it.
+    pub fn prepare(target: &Path, force: bool) -> Result<OutputDir, OutputDirError> {
+        let name = target
+            .file_name()
+            .filter(|n| *n != "." && *n != "..")
+            .ok_or_else(|| OutputDirError::NoName(target.to_path_buf()))?;
+        let occupied = match std::fs::read_dir(target) {
+            Ok(mut entries) => entries.next().is_some(),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => false,
+            Err(_) => target.exists(),
+        };
+        if occupied && !force {
+            return Err(OutputDirError::NotEmpty(target.to_path_buf()));
+        }
+        let mut work_name = name.to_os_string();
+        work_name.push(".incomplete");
+        let work = target.with_file_name(work_name);
+        let io_err = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| OutputDirError::Io { path, source }
+        };
+        if work.exists() {
+            std::fs::remove_dir_all(&work).map_err(io_err(&work))?;
+        }
+        std::fs::create_dir_all(&work).map_err(io_err(&work))?;
+        Ok(OutputDir { target: target.to_path_buf(), work })
+    }
+
+    /// Where the run writes while it runs.
+    pub fn work(&self) -> &Path {
+        &self.work
+    }
+
+    /// The finished run: replaces the target by the work directory; returns the target.
+    pub fn finish(self) -> io::Result<PathBuf> {
+        if self.target.is_dir() {
+            std::fs::remove_dir_all(&self.target)?;
+        } else if self.target.exists() {
+            std::fs::remove_file(&self.target)?;
+        }
+        std::fs::rename(&self.work, &self.target)?;
+        Ok(self.target)
+    }
 }
 
 /// Map of σ3 (MPa) over the solid particles (paper Fig. 9 style).

@@ -13,6 +13,8 @@ pub use observer::{Observer, Silent, StageSummary, StepReport};
 pub use pressurization::{FractureResult, Fracturing};
 pub use relaxation::{HOLD_STEPS, RAMP_STEPS, Relaxation, Relaxer};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::config::{Mode, StageSpec};
 use crate::sph::particles::Group;
 use crate::sph::{Model, Simulation, SolverError};
@@ -20,11 +22,36 @@ use crate::sph::{Model, Simulation, SolverError};
 /// What a run of all stages gives.
 #[derive(Debug)]
 pub struct RunOutcome {
-    /// Every finished stage (and relaxation round) in order, or why the run stopped.
-    pub stages: Result<Vec<StageSummary>, SolverError>,
+    /// Every finished stage (and relaxation round) in order, also when the run stopped early.
+    pub stages: Vec<StageSummary>,
+    /// Why the run stopped early, if it did.
+    pub error: Option<SolverError>,
     /// Failures and critical pressures of a fracturing run (scenes with `[fracture]`),
     /// also when the run stopped early.
     pub fracture: Option<FractureResult>,
+}
+
+impl RunOutcome {
+    /// The finished stages, or the error that stopped the run.
+    pub fn into_result(self) -> Result<Vec<StageSummary>, SolverError> {
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(self.stages),
+        }
+    }
+}
+
+/// Set by a signal handler (SIGINT, SIGTERM): every relaxation stops after its current step.
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every running protocol to stop after its current step (safe in a signal handler).
+pub fn request_stop() {
+    STOP_REQUESTED.store(true, Ordering::SeqCst);
+}
+
+/// Whether a stop was requested.
+pub fn stop_requested() -> bool {
+    STOP_REQUESTED.load(Ordering::SeqCst)
 }
 
 /// Runs every stage of the model: the scene's `solver.mode` chooses the staged
@@ -57,7 +84,7 @@ pub fn run(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutcome {
         }
         Ok(())
     })();
-    RunOutcome { stages: result.map(|_| summaries), fracture: fracturing.map(|f| f.result) }
+    RunOutcome { stages: summaries, error: result.err(), fracture: fracturing.map(|f| f.result) }
 }
 
 /// Applies stage k's actions: the first stage's on the model as built, later ones as
@@ -77,7 +104,7 @@ fn run_paper_steps(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutc
     let mut summaries = Vec::new();
     let mut relaxer = Relaxer::default();
     let mut fracturing = sim.model.scene.fracture.is_some().then(|| Fracturing::new(sim));
-    let mut result = Ok(());
+    let mut error = None;
     for (k, stage) in stages.iter().enumerate() {
         begin_stage(sim, k, stage);
         if let Some(f) = fracturing.as_mut() {
@@ -90,12 +117,12 @@ fn run_paper_steps(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutc
                 summaries.push(summary);
             }
             Err(e) => {
-                result = Err(e);
+                error = Some(e);
                 break;
             }
         }
     }
-    RunOutcome { stages: result.map(|_| summaries), fracture: fracturing.map(|f| f.finish_paper_steps()) }
+    RunOutcome { stages: summaries, error, fracture: fracturing.map(|f| f.finish_paper_steps()) }
 }
 
 /// The largest water pressure of the model (water particles and cracks), Pa.

@@ -146,6 +146,9 @@ impl Relaxer {
                 load_factor: sim.load_factor(),
             };
             observer.step_done(sim, &report);
+            if super::stop_requested() {
+                return Err(SolverError::Interrupted { stage: name.to_string(), step: sim.step });
+            }
             if fixed_steps.is_some()
                 && let Some(fracturing) = per_step_failures.as_deref_mut()
             {

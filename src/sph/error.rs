@@ -23,6 +23,13 @@ pub enum SolverError {
         /// Net force |Σ f_i| over the sum of |f_i|.
         net_force_ratio: f64,
     },
+    /// The run was asked to stop (SIGINT, SIGTERM) and stopped after a whole step.
+    Interrupted {
+        /// The stage.
+        stage: String,
+        /// The last step taken.
+        step: u64,
+    },
     /// A stage did not reach the tolerance within the step limit.
     StepLimit {
         /// The stage.
@@ -48,6 +55,9 @@ impl std::fmt::Display for SolverError {
                 f,
                 "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
             ),
+            SolverError::Interrupted { stage, step } => {
+                write!(f, "interrupted in stage \"{stage}\" after step {step}")
+            }
             SolverError::StepLimit { stage, steps, residual, tolerance } => write!(
                 f,
                 "stage \"{stage}\" stopped at the step limit solver.max_steps = {steps} with residual {residual:.3e} > solver.tolerance = {tolerance:.1e}; raise solver.max_steps or solver.tolerance"

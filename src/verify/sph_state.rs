@@ -88,7 +88,7 @@ pub fn run_sph(model: Model, progress: bool) -> Result<SphState, VerifyError> {
         } else {
             protocol::run(&mut sim, &mut Silent)
         };
-        let stages = outcome.stages?;
+        let stages = outcome.into_result()?;
         let p = &sim.model.particles;
         let n = p.len();
         Ok(SphState {

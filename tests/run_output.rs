@@ -1,0 +1,163 @@
+//! Output safety of `iksph run` (run with `cargo test --release --test run_output`): no file
+//! lands outside `--out`, a finished result is never mixed with or lost to another run, a
+//! stopped or interrupted run keeps what it finished in its own `<out>.incomplete`.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+fn iksph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_iksph"))
+}
+
+fn run(args: &[&str], out: &Path) -> Output {
+    iksph().arg("run").args(args).arg("--quiet").arg("--out").arg(out).output().unwrap()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Every file below `dir`, relative to it, sorted.
+fn files(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).unwrap().display().to_string());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_scene_name_cannot_write_outside_the_output_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run(&["patch-test", "--set", "name=\"../../x\""], &tmp.path().join("a/b"));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("plain file name"));
+    assert!(files(tmp.path()).is_empty(), "written: {:?}", files(tmp.path()));
+}
+
+#[test]
+fn a_finished_result_is_neither_mixed_nor_lost() {
+    let tmp = tempfile::tempdir().unwrap();
+    let target = tmp.path().join("r");
+    // the first run writes periodic snapshots too
+    let first = run(&["patch-test", "--set", "domain.dx=0.1", "--set", "output.snapshot_every=100"], &target);
+    assert_eq!(first.status.code(), Some(0));
+    let before = files(&target);
+    assert!(before.iter().any(|f| f.contains("step100")), "{before:?}");
+    let first_summary = std::fs::read_to_string(target.join("summary.json")).unwrap();
+    // a second run into it is refused and leaves it as it was
+    let second = run(&["patch-test", "--set", "domain.dx=0.1"], &target);
+    assert_eq!(second.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("--force"));
+    assert_eq!(files(&target), before);
+    assert_eq!(std::fs::read_to_string(target.join("summary.json")).unwrap(), first_summary);
+    // a stopped run with --force does not touch it either
+    let stopped = iksph()
+        .args(["run", "patch-test", "--quiet", "--force", "--set", "domain.dx=0.1", "--set", "solver.max_steps=5"])
+        .arg("--out")
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(stopped.status.code(), Some(3));
+    assert_eq!(files(&target), before);
+    assert_eq!(summary(&tmp.path().join("r.incomplete"))["status"], "failed");
+    // a finished run with --force replaces it whole: nothing of the first run is left
+    let forced = iksph()
+        .args(["run", "patch-test", "--quiet", "--force", "--set", "domain.dx=0.1"])
+        .arg("--out")
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(forced.status.code(), Some(0));
+    let after = files(&target);
+    assert!(!after.iter().any(|f| f.contains("step100")), "{after:?}");
+    assert_eq!(summary(&target)["status"], "complete");
+    assert!(!tmp.path().join("r.incomplete").exists(), "the finished run's work directory was renamed");
+}
+
+#[test]
+fn a_failed_run_lists_its_finished_stages_and_the_failing_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let target = tmp.path().join("t");
+    let overrides = [
+        "lined-tunnel",
+        "--set",
+        "domain.width=30.0",
+        "--set",
+        "domain.height=30.0",
+        "--set",
+        "domain.dx=0.5",
+        "--set",
+        "solver.max_steps=300",
+    ];
+    let out = run(&overrides, &target);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(!target.exists());
+    let dir = tmp.path().join("t.incomplete");
+    let s = summary(&dir);
+    assert_eq!(s["status"], "failed");
+    let stages: Vec<&str> = s["stages"].as_array().unwrap().iter().map(|x| x["name"].as_str().unwrap()).collect();
+    assert_eq!(stages, ["in-situ"], "the in-situ stage finished before the excavation hit the step limit");
+    assert!(s["residual"].is_number(), "the residual of the last finished stage");
+    assert_eq!(s["stopped_in"]["name"], "excavation");
+    assert!(s["stopped_in"]["reason"].as_str().unwrap().contains("solver.max_steps = 300"));
+    assert!(dir.join("last-good.vtu").exists());
+}
+
+#[test]
+fn a_blow_up_before_the_first_checkpoint_keeps_a_last_good_state() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run(&["patch-test", "--set", "domain.dx=0.1", "--set", "solver.cfl=2"], &tmp.path().join("b"));
+    assert_eq!(out.status.code(), Some(3));
+    let dir = tmp.path().join("b.incomplete");
+    let s = summary(&dir);
+    assert!(s["error"].as_str().unwrap().contains("blow-up"));
+    assert!(s["steps"].as_u64().unwrap() < 200, "before the first periodic checkpoint");
+    assert!(dir.join("last-good.vtu").exists());
+}
+
+#[test]
+fn sigint_stops_the_run_and_leaves_an_incomplete_directory() {
+    let tmp = tempfile::tempdir().unwrap();
+    let target = tmp.path().join("k");
+    let mut child = iksph()
+        .args(["run", "kirsch", "--quiet", "--set", "domain.dx=0.05"])
+        .arg("--out")
+        .arg(&target)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // a random moment in the first 1.5 s (the clock's nanoseconds)
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().subsec_nanos() as u64;
+    std::thread::sleep(Duration::from_millis(300 + nanos % 1200));
+    // SAFETY: kill(2) on our own child's pid with a valid signal number
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "the run did not stop after SIGINT");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(130));
+    assert!(!target.exists(), "an interrupted run must not look finished");
+    let dir = tmp.path().join("k.incomplete");
+    let s = summary(&dir);
+    assert_eq!(s["status"], "interrupted");
+    assert!(s["stopped_in"]["reason"].as_str().unwrap().contains("interrupted"));
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert!(history.starts_with("step,time,stage"), "history flushed: {history:?}");
+    assert!(dir.join("last-good.vtu").exists());
+}
