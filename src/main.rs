@@ -200,7 +200,11 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         Ok(m) => m,
         Err(e) => return bad_input(&e.to_string()),
     };
-    let threads = scene.solver.threads;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (threads, thread_warning) = scene.solver.worker_threads(cores);
+    if let Some(w) = &thread_warning {
+        eprintln!("warning: {w}");
+    }
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
         Ok(p) => p,
         Err(e) => return bad_input(&format!("solver.threads = {threads}: {e}")),
@@ -269,6 +273,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             stopped_in: error.as_ref().map(|e| StoppedStage { name: stopped_in.clone(), reason: e.to_string() }),
             error: error.as_ref().map(|e| e.to_string()),
             fracture: outcome.fracture.clone(),
+            warnings: thread_warning.iter().cloned().collect(),
         };
         if let Some(f) = &outcome.fracture
             && let Err(e) = iksph::io::run::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)

@@ -161,3 +161,30 @@ fn sigint_stops_the_run_and_leaves_an_incomplete_directory() {
     assert!(history.starts_with("step,time,stage"), "history flushed: {history:?}");
     assert!(dir.join("last-good.vtu").exists());
 }
+
+#[test]
+fn verify_with_bad_input_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    for args in [&["kirsch", "--dx", "0"][..], &["kirsch", "--set", "solver.kapa=1"][..]] {
+        let out = iksph().arg("verify").args(args).args(["--quiet", "--out", "rel/x"]).current_dir(tmp.path()).output();
+        assert_eq!(out.unwrap().status.code(), Some(2), "{args:?}");
+    }
+    assert!(files(tmp.path()).is_empty(), "written: {:?}", files(tmp.path()));
+}
+
+#[test]
+fn verify_runs_from_any_directory_with_a_relative_out() {
+    if iksph::verify::python().is_err() {
+        eprintln!("SKIPPED verify_runs_from_any_directory_with_a_relative_out: no FEM venv");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = iksph()
+        .args(["verify", "kirsch", "--dx", "0.5", "--quiet", "--out", "rel/x"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(tmp.path().join("rel/x/kirsch/metrics.json").exists());
+    assert!(tmp.path().join("rel/x/index.html").exists());
+}

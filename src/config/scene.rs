@@ -364,6 +364,18 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
+    /// The worker threads on a machine with `cores` cores: `threads`, or all cores for 0,
+    /// capped at `cores` (more threads than cores only add switching), with the warning
+    /// to show when the cap applies.
+    pub fn worker_threads(&self, cores: usize) -> (usize, Option<String>) {
+        let cores = cores.max(1);
+        match self.threads {
+            0 => (cores, None),
+            t if t > cores => (cores, Some(format!("solver.threads = {t} exceeds the {cores} cores; using {cores}"))),
+            t => (t, None),
+        }
+    }
+
     fn check(&self) -> Result<(), String> {
         let positive = [("kappa", self.kappa), ("cfl", self.cfl), ("tolerance", self.tolerance)];
         for (k, v) in positive {
@@ -667,6 +679,16 @@ top = { type = "traction", traction = [0, -1e6] }
         let s = Scene::from_toml(MINIMAL, &["solver.kappa=1.0".into(), "solver.kernel=wendland-c2".into()]).unwrap();
         assert_eq!(s.solver.kappa, 1.0);
         assert_eq!(s.solver.kernel, "wendland-c2");
+    }
+
+    #[test]
+    fn threads_above_the_cores_are_capped_with_a_warning() {
+        let s = |threads| SolverSettings { threads, ..Default::default() };
+        assert_eq!(s(0).worker_threads(4), (4, None));
+        assert_eq!(s(2).worker_threads(4), (2, None));
+        let (n, w) = s(64).worker_threads(4);
+        assert_eq!(n, 4);
+        assert!(w.unwrap().contains("solver.threads = 64 exceeds the 4 cores"));
     }
 
     #[test]

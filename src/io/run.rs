@@ -466,6 +466,8 @@ pub struct RunSummary {
     /// Failures and critical pressures (fracturing scenes).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fracture: Option<FractureResult>,
+    /// What the run adjusted and the user should know (e.g. threads capped at the cores).
+    pub warnings: Vec<String>,
 }
 
 /// Where and why a run stopped early.

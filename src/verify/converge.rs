@@ -421,6 +421,8 @@ pub fn run_sweep(
     Model::build(&scene)?;
     let probe_list = probes::read_csv(&probes::reference_path(case)).map_err(VerifyError::Input)?;
     let points: Vec<(String, [f64; 2])> = probe_list.iter().map(|p| (p.id.clone(), [p.x, p.y])).collect();
+    // the FEM subprocess runs in the repository root: hand it absolute paths
+    let out = &std::path::absolute(out).map_err(io_err(out))?;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     if !quiet {
         eprintln!("converge {case}: on {}", machine.describe());

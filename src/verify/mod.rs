@@ -274,7 +274,13 @@ pub fn verify_command(
     let mut opts =
         VerifyOptions { dx, kernel, overrides: overrides.to_vec(), quiet, plots: true, ..Default::default() };
     opts.user_probes = user_probe_sets(&names, probe_files, &opts)?;
+    // every case's scene and model first: bad input is refused before anything is written
+    for c in &names {
+        Model::build(&case_scene(c, &opts)?)?;
+    }
     python()?;
+    // the FEM subprocess runs in the repository root: hand it absolute paths
+    let out = &std::path::absolute(out).map_err(io_err(out))?;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let mut results = Vec::new();
     let mut failures = Vec::new();

@@ -77,8 +77,12 @@ impl crate::protocol::Observer for Progress {
 pub fn run_sph(model: Model, progress: bool) -> Result<SphState, VerifyError> {
     let started = Instant::now();
     let scene = &model.scene;
+    let (threads, warning) = scene.solver.worker_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if let (true, Some(w)) = (progress, warning) {
+        eprintln!("warning: {w}");
+    }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(scene.solver.threads)
+        .num_threads(threads)
         .build()
         .map_err(|e| VerifyError::Input(format!("solver.threads = {}: {e}", scene.solver.threads)))?;
     pool.install(|| {
