@@ -93,3 +93,14 @@ fn a_pressure_step_that_needs_too_many_increments_is_refused() {
         &["fracture.pressure_step = 100", "10000"],
     );
 }
+
+#[test]
+fn messages_name_the_key_path_the_value_and_the_line() {
+    assert_refused("patch-test", &["materials.block.E=abc"], &["materials.block.E (from --set)", "\"abc\""]);
+    assert_refused("patch-test", &["materials.block.E=1e400"], &["materials.block.E = 1e400", "not a finite number"]);
+    assert_refused("patch-test", &["materials.new.E=1"], &["materials.new (from --set)", "missing field `nu`"]);
+    assert_refused("patch-test", &["solver.kapa=1"], &["solver.kapa (from --set)", "unknown field `kapa`"]);
+    let text = "name = \"f\"\n[domain]\nwidth = 1.0\nheight = 1.0\ndx = 0.05\n[solver]\nkapa = 1.0\n";
+    let e = Scene::from_toml(text, &[]).expect_err("kapa is no key").to_string();
+    assert!(e.contains("solver.kapa (line 7)"), "{e}");
+}

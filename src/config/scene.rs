@@ -458,8 +458,20 @@ impl Scene {
         for o in overrides {
             apply_override(&mut value, o)?;
         }
-        let scene: Scene =
-            value.try_into().map_err(|e: toml::de::Error| SceneError(format!("scene: {}", e.message())))?;
+        let scene: Scene = serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.inner().message().to_string();
+            let from_set = overrides.iter().filter_map(|o| o.split_once('=')).any(|(k, _)| {
+                let k = k.trim();
+                k == path || path.starts_with(&format!("{k}.")) || k.starts_with(&format!("{path}."))
+            });
+            let line = if from_set {
+                " (from --set)".to_string()
+            } else {
+                key_line(text, &path).map_or(String::new(), |n| format!(" (line {n})"))
+            };
+            SceneError(if path == "." { format!("scene: {message}") } else { format!("{path}{line}: {message}") })
+        })?;
         scene.validate()?;
         Ok(scene)
     }
@@ -604,6 +616,21 @@ fn check_inside(s: &Shape, half: [f64; 2]) -> Result<(), String> {
     Ok(())
 }
 
+/// The line (1-based) of the key at `path` (`a.b.c`) in a scene's text, when one line
+/// assigns that key (`c = …`) and none other does; None otherwise (e.g. set by `--set`).
+fn key_line(text: &str, path: &str) -> Option<usize> {
+    let last = path.rsplit('.').next()?.trim_end_matches(']');
+    let last = last.rsplit('[').next()?;
+    let mut found = text.lines().enumerate().filter(|(_, l)| {
+        let l = l.trim_start();
+        l.strip_prefix(last).is_some_and(|rest| rest.trim_start().starts_with('='))
+    });
+    match (found.next(), found.next()) {
+        (Some((n, _)), None) => Some(n + 1),
+        _ => None,
+    }
+}
+
 /// Applies one `key=value` override to a parsed TOML table.
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SceneError> {
     let Some((key, raw)) = assignment.split_once('=') else {
@@ -615,6 +642,13 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    // TOML has no infinite literal like 1e400: a number too large for f64 is not a string
+    if let toml::Value::String(s) = &value
+        && s.parse::<f64>().is_ok_and(|v| !v.is_finite())
+        && !["inf", "+inf", "-inf", "nan"].contains(&s.to_ascii_lowercase().as_str())
+    {
+        return Err(SceneError(format!("{} = {raw} is not a finite number (out of range for f64)", key.trim())));
+    }
     let parts: Vec<&str> = key.split('.').collect();
     let mut cur = table;
     for (n, part) in parts.iter().enumerate() {
