@@ -17,17 +17,24 @@ fn python() -> Option<PathBuf> {
     None
 }
 
-#[test]
-fn meshio_reads_every_snapshot_array() {
-    let Some(python) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
+/// Runs the patch test at dx 0.1 into `tmp/run`; the output directory.
+fn run_patch_test(tmp: &Path) -> PathBuf {
+    let dir = tmp.join("run");
     let status = Command::new(env!("CARGO_BIN_EXE_iksph"))
         .args(["run", "patch-test", "--quiet", "--set", "domain.dx=0.1", "--out"])
-        .arg(dir.path())
+        .arg(&dir)
         .status()
         .unwrap();
     assert!(status.success());
-    let vtu = dir.path().join("patch-test_001_load.vtu");
+    dir
+}
+
+#[test]
+fn meshio_reads_every_snapshot_array() {
+    let Some(python) = python() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = run_patch_test(tmp.path());
+    let vtu = dir.join("patch-test_001_load.vtu");
     let out = Command::new(python)
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_with_meshio.py"))
         .arg(&vtu)
@@ -92,17 +99,12 @@ fn pvd_timesteps(path: &Path) -> Vec<(f64, String)> {
 #[test]
 fn vtk_reads_the_stress_tensor_and_the_stage_field_data() {
     let Some(python) = python() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_iksph"))
-        .args(["run", "patch-test", "--quiet", "--set", "domain.dx=0.1", "--out"])
-        .arg(dir.path())
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let series = pvd_timesteps(&dir.path().join("patch-test.pvd"));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = run_patch_test(tmp.path());
+    let series = pvd_timesteps(&dir.join("patch-test.pvd"));
     assert_eq!(series, [(0.0, "patch-test_000_initial.vtu".into()), (1.0, "patch-test_001_load.vtu".into())]);
 
-    let vtu = dir.path().join("patch-test_001_load.vtu");
+    let vtu = dir.join("patch-test_001_load.vtu");
     let vtk = read_with(&python, "read_with_vtk.py", &vtu);
     let meshio = read_with(&python, "read_with_meshio.py", &vtu);
     assert_eq!(vtk["n_points"], 100);
@@ -148,9 +150,9 @@ fn vtk_reads_the_stress_tensor_and_the_stage_field_data() {
     let name: Vec<u8> = one("stage_name").unwrap().iter().map(|&c| c as u8).collect();
     assert_eq!(String::from_utf8(name).unwrap(), "load");
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(one("step"), Some(vec![summary["steps"].as_f64().unwrap()]));
-    let initial = read_with(&python, "read_with_vtk.py", &dir.path().join("patch-test_000_initial.vtu"));
+    let initial = read_with(&python, "read_with_vtk.py", &dir.join("patch-test_000_initial.vtu"));
     let fd0 = &initial["field_data"];
     assert_eq!(fd0["stage_index"][0].as_f64(), Some(-1.0));
     assert_eq!(fd0["stage_ordinal"][0].as_f64(), Some(0.0));
