@@ -349,9 +349,12 @@ fn mpa(p: f64) -> String {
 /// first particle failed, and the failure pressure.
 fn fracture_line(f: &FractureResult) -> String {
     let dp = f.pressure_step;
+    // the event protocol's pressures are exact; the increments' lie in (p − Δp, p]
+    let pressure =
+        |p: f64| if dp > 0.0 { format!("({}, {}] MPa", mpa(p - dp), mpa(p)) } else { format!("{} MPa", mpa(p)) };
     let initiation = match f.initiation_pressure {
         Some(p) if f.initiation_at_first_increment => format!("initiation ≤ {} MPa (first increment)", mpa(p)),
-        Some(p) => format!("initiation ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        Some(p) => format!("initiation {}", pressure(p)),
         None => format!("no initiation up to {} MPa", mpa(f.curve.last().map_or(0.0, |c| c.0))),
     };
     let first = f.first_failure.as_ref().map_or(String::new(), |r| {
@@ -360,10 +363,11 @@ fn fracture_line(f: &FractureResult) -> String {
     });
     let failure = match (f.failure_pressure, &f.failed_through_before_pressurization) {
         (_, Some(stage)) => format!("failed through before pressurization (stage {stage})"),
-        (Some(p), None) => format!("failure ({}, {}] MPa", mpa(p - dp), mpa(p)),
+        (Some(p), None) => format!("failure {}", pressure(p)),
         (None, None) => format!("no failure through (stopped: {})", f.stopped_by),
     };
-    format!("{initiation}{first}; {failure}; Δp {} MPa", mpa(dp))
+    let protocol = if dp > 0.0 { format!("Δp {} MPa", mpa(dp)) } else { "pressure by events".to_string() };
+    format!("{initiation}{first}; {failure}; {protocol}")
 }
 
 /// The second line of `iksph run`'s result: per-stage residuals, the fracture
@@ -381,6 +385,7 @@ fn result_line(
             }
             SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
             SolverError::Interrupted { stage, step } => (stage.clone(), format!("interrupted after step {step}")),
+            SolverError::Singular { stage, what, .. } => (stage.clone(), format!("singular stiffness ({what})")),
         };
         let good = last_good
             .map_or("no last-good.vtu (no checkpoint yet)".to_string(), |p| format!("last good state {}", p.display()));
@@ -391,7 +396,13 @@ fn result_line(
         return fracture_line(f);
     }
     let all = stages.iter().all(|s| s.converged);
-    let per: Vec<String> = stages.iter().map(|s| format!("{} {} steps {:.1e}", s.name, s.steps, s.residual)).collect();
+    let per: Vec<String> = stages
+        .iter()
+        .map(|s| match s.method {
+            "direct" => format!("{} direct, {} iterations {:.1e}", s.name, s.steps, s.residual),
+            _ => format!("{} {} steps {:.1e}", s.name, s.steps, s.residual),
+        })
+        .collect();
     format!("{} — {}", if all { "converged" } else { "not converged" }, per.join(", "))
 }
 
@@ -402,11 +413,21 @@ mod tests {
     use iksph::protocol::pressurization::FailureRecord;
 
     fn stage(name: &str, steps: u64, residual: f64, converged: bool) -> StageSummary {
-        StageSummary { name: name.into(), steps, residual, kinetic_energy: 0.0, converged, wall_time_s: 0.1 }
+        StageSummary {
+            name: name.into(),
+            steps,
+            residual,
+            kinetic_energy: 0.0,
+            converged,
+            wall_time_s: 0.1,
+            method: "relaxation",
+            direct: None,
+        }
     }
 
     fn fracture() -> FractureResult {
         FractureResult {
+            protocol: "increments",
             pressure_step: 0.05e6,
             initiation_pressure: Some(1.25e6),
             initiation_at_first_increment: false,
@@ -449,6 +470,13 @@ mod tests {
         assert_eq!(
             result_line(&[], Some(&g), None),
             "no initiation up to 1.6 MPa; no failure through (stopped: p_max reached); Δp 0.05 MPa"
+        );
+        // the event protocol's pressures are exact
+        let mut e = fracture();
+        (e.protocol, e.pressure_step, e.initiation_pressure) = ("events", 0.0, Some(1.2314e6));
+        assert_eq!(
+            result_line(&[], Some(&e), None),
+            "initiation 1.231 MPa, first failure tensile in the arch-foot at (0.50, 3.25) m; failure 1.6 MPa; pressure by events"
         );
     }
 

@@ -72,7 +72,16 @@ fn bad_input_is_refused_with_exit_code_2() {
 fn a_step_limit_stops_the_run_with_a_message() {
     let dir = tempfile::tempdir().unwrap();
     let out = iksph()
-        .args(["run", "patch-test", "--quiet", "--set", "solver.max_steps=5", "--out"])
+        .args([
+            "run",
+            "patch-test",
+            "--quiet",
+            "--set",
+            "solver.method=\"relaxation\"",
+            "--set",
+            "solver.max_steps=5",
+            "--out",
+        ])
         .arg(dir.path().join("r"))
         .output()
         .unwrap();

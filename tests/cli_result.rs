@@ -36,7 +36,7 @@ fn an_elastic_run_ends_with_the_output_and_the_residual_per_stage() {
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
         let stage = &summary["stages"][0];
-        let head = format!("result: converged — load {} steps ", stage["steps"]);
+        let head = format!("result: converged — load direct, {} iterations ", stage["steps"]);
         assert!(result.starts_with(&head), "{result:?} does not start with {head:?}");
         let residual: f64 = result[head.len()..].parse().unwrap();
         assert!(residual <= 1e-6, "{result}");
@@ -48,7 +48,8 @@ fn an_elastic_run_ends_with_the_output_and_the_residual_per_stage() {
 fn a_solver_stop_names_the_stage_and_the_reason() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("stopped");
-    let out = run_patch_test(&out_dir, &["--quiet", "--set", "solver.max_steps=20"]);
+    let out =
+        run_patch_test(&out_dir, &["--quiet", "--set", "solver.method=\"relaxation\"", "--set", "solver.max_steps=20"]);
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8(out.stderr.clone()).unwrap();
     assert_eq!(err.lines().filter(|l| l.starts_with("error: ")).count(), 1, "{err}");

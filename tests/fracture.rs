@@ -56,19 +56,12 @@ fn result(run: &Finished) -> &FractureResult {
 /// The crack block at dx = 0.02 m (a = 5 dx), residual 1e-3: 2500 particles.
 const CRACK_BLOCK: [&str; 2] = ["domain.dx=0.02", "solver.tolerance=1e-3"];
 
-#[test]
-fn pressurized_crack_grows_from_both_tips_in_tension() {
-    let finished = run("crack-block-fracture", &CRACK_BLOCK);
-    let (sim, r) = (&finished.sim, result(&finished));
+/// The crack-growth checks of one run of the pressurized crack block: the first failure at a
+/// tip, every failure tensile, outside the tips, on the crack line, as many left as right,
+/// every failed particle wet.
+fn check_crack_growth(finished: &Finished) {
+    let (sim, r) = (&finished.sim, result(finished));
     let a = 0.1;
-    let p_i = r.initiation_pressure.expect("the crack must start to grow below p_max = 5 MPa");
-    // measured 1.6 MPa at dx 0.02 (σ_t = 3 MPa); below it nothing failed
-    for &(p, failed) in &r.curve {
-        if p < p_i {
-            assert_eq!(failed, 0, "a failure at {p} Pa, below the initiation pressure {p_i} Pa");
-        }
-    }
-    assert!(r.curve.iter().any(|&(p, _)| p < p_i), "at least one increment below initiation");
     let first = r.first_failure.as_ref().unwrap();
     assert!(
         (first.position[0].abs() - a).abs() < 2.0 * 0.02 && first.position[1].abs() < 0.02,
@@ -90,6 +83,33 @@ fn pressurized_crack_grows_from_both_tips_in_tension() {
         assert_eq!(p.phase[i], Phase::Void);
         assert_eq!(p.xi(i), 0.0);
     }
+}
+
+#[test]
+fn pressurized_crack_grows_from_both_tips_in_tension() {
+    // the event protocol (default) and the increments of the scene (Δp = 0.1 MPa)
+    let events = run("crack-block-fracture", &CRACK_BLOCK);
+    let increments = run("crack-block-fracture", &[&CRACK_BLOCK[..], &["fracture.protocol=\"increments\""]].concat());
+    let p_event = result(&events).initiation_pressure.expect("the crack must start to grow below p_max");
+    let r = result(&increments);
+    let p_inc = r.initiation_pressure.expect("the crack must start to grow below p_max");
+    // measured at dx 0.02 (σ_t = 3 MPa): events 1.444 MPa, increments (1.4, 1.5] MPa
+    println!(
+        "initiation: events {:.4} MPa, increments ({:.2}, {:.2}] MPa",
+        p_event / 1e6,
+        (p_inc - r.pressure_step) / 1e6,
+        p_inc / 1e6
+    );
+    assert!(p_inc - r.pressure_step < p_event && p_event <= p_inc, "the event lies outside the increment");
+    assert!(result(&events).failures.iter().all(|f| f.pressure >= p_event), "a failure below the initiation");
+    for &(p, failed) in &r.curve {
+        if p < p_inc {
+            assert_eq!(failed, 0, "a failure at {p} Pa, below the initiation pressure {p_inc} Pa");
+        }
+    }
+    assert!(r.curve.iter().any(|&(p, _)| p < p_inc), "at least one increment below initiation");
+    check_crack_growth(&events);
+    check_crack_growth(&increments);
 }
 
 fn moduli_statistics(sim: &Simulation) -> (f64, f64) {
@@ -160,17 +180,16 @@ fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
 /// The homogeneous lining (m = inf) of the lined tunnel on the 30 m model at dx = 0.3 m
 /// (two to three particles across the 0.6 m lining; lining stresses 8.3 % off the FEM,
 /// `reference/crosscheck.toml`): SPH initiation pressure against the FEM first-crack
-/// pressure of the same model. Increments of 0.1 MPa from 1.0 MPa (the elastic design
-/// pressure) until the first failure.
+/// pressure of the same model, by the event protocol from 1.0 MPa (the elastic design
+/// pressure) to the first failure.
 ///
-/// Measured 2026-12-13: FEM 1.940 MPa, tensile, invert inner face (0.147, −3.295);
-/// SPH (1.6, 1.7] MPa, tensile, at the invert (±0.75, −3.45) and the vault (±0.75, 3.45)
-/// in the same increment (FEM vault: 2.030 MPa). |1.7 − 1.94|/1.94 = 12.4 %. Bound: the
-/// measured difference plus the increment's resolution Δp/p = 5 % plus 25 % of the
-/// measured difference: 20.5 %. The SPH criterion is evaluated at particle centres,
-/// 0.15 m inside the inner face, and the hoop stress there is a small difference of the
-/// stage-3 compression and the pressure's tension, so the initiation pressure
-/// amplifies the lining's stress error.
+/// Measured 2026-12-17 (direct solve, events): FEM 1.940 MPa, tensile, invert inner face
+/// (0.147, −3.295); SPH 1.748 MPa, tensile, invert (0.75, −3.45): |1.748 − 1.94|/1.94 = 9.9 %
+/// (before: (1.6, 1.7] MPa by increments of 0.1 MPa, 12.4 %, with the hourglass reference
+/// reset at every increment). Bound: the measured difference plus 25 %: 12.4 %. The SPH
+/// criterion is evaluated at particle centres, 0.15 m inside the inner face, and the hoop
+/// stress there is a small difference of the stage-3 compression and the pressure's
+/// tension, so the initiation pressure amplifies the lining's stress error.
 #[test]
 fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
     let overrides = [
@@ -179,7 +198,6 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
         "domain.dx=0.3",
         "materials.lining.weibull_shape=inf",
         "fracture.pressure_start=1.0e6",
-        "fracture.pressure_step=0.1e6",
         "fracture.max_failed=1",
     ];
     let scene = scene("lined-tunnel-fracture", &overrides);
@@ -191,14 +209,13 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
     assert_eq!(r.failed_before_pressurization, 0);
     let at_initiation: Vec<_> = r.failures.iter().filter(|f| f.pressure == p_sph).collect();
     println!(
-        "FEM first crack {:.3} MPa {mode_fem} at the {zone_fem}; SPH initiation in ({:.3}, {:.3}] MPa: {:?}",
+        "FEM first crack {:.3} MPa {mode_fem} at the {zone_fem}; SPH initiation {:.4} MPa: {:?}",
         p_fem / 1e6,
-        (p_sph - r.pressure_step) / 1e6,
         p_sph / 1e6,
         at_initiation.iter().map(|f| (f.position, f.mode, f.zone)).collect::<Vec<_>>()
     );
     let difference = (p_sph - p_fem).abs() / p_fem;
-    assert!(difference <= 0.205, "SPH {p_sph} Pa against FEM {p_fem} Pa: {difference:.3}");
+    assert!(difference <= 0.124, "SPH {p_sph} Pa against FEM {p_fem} Pa: {difference:.3}");
     assert!(at_initiation.iter().all(|f| f.mode == mode_fem), "mode differs from the FEM's {mode_fem}");
     assert!(
         at_initiation.iter().any(|f| f.zone.map(|z| z.name()) == Some(zone_fem.as_str())),

@@ -50,7 +50,18 @@ fn a_finished_result_is_neither_mixed_nor_lost() {
     let tmp = tempfile::tempdir().unwrap();
     let target = tmp.path().join("r");
     // the first run writes periodic snapshots too
-    let first = run(&["patch-test", "--set", "domain.dx=0.1", "--set", "output.snapshot_every=100"], &target);
+    let first = run(
+        &[
+            "patch-test",
+            "--set",
+            "domain.dx=0.1",
+            "--set",
+            "output.snapshot_every=100",
+            "--set",
+            "solver.method=\"relaxation\"",
+        ],
+        &target,
+    );
     assert_eq!(first.status.code(), Some(0));
     let before = files(&target);
     assert!(before.iter().any(|f| f.contains("step100")), "{before:?}");
@@ -63,7 +74,18 @@ fn a_finished_result_is_neither_mixed_nor_lost() {
     assert_eq!(std::fs::read_to_string(target.join("summary.json")).unwrap(), first_summary);
     // a stopped run with --force does not touch it either
     let stopped = iksph()
-        .args(["run", "patch-test", "--quiet", "--force", "--set", "domain.dx=0.1", "--set", "solver.max_steps=5"])
+        .args([
+            "run",
+            "patch-test",
+            "--quiet",
+            "--force",
+            "--set",
+            "domain.dx=0.1",
+            "--set",
+            "solver.max_steps=5",
+            "--set",
+            "solver.method=\"relaxation\"",
+        ])
         .arg("--out")
         .arg(&target)
         .output()
@@ -99,6 +121,8 @@ fn a_failed_run_lists_its_finished_stages_and_the_failing_one() {
         "domain.dx=0.5",
         "--set",
         "solver.max_steps=300",
+        "--set",
+        "solver.method=\"relaxation\"",
     ];
     let out = run(&overrides, &target);
     assert_eq!(out.status.code(), Some(3));
@@ -117,7 +141,10 @@ fn a_failed_run_lists_its_finished_stages_and_the_failing_one() {
 #[test]
 fn a_blow_up_before_the_first_checkpoint_keeps_a_last_good_state() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = run(&["patch-test", "--set", "domain.dx=0.1", "--set", "solver.cfl=2"], &tmp.path().join("b"));
+    let out = run(
+        &["patch-test", "--set", "domain.dx=0.1", "--set", "solver.cfl=2", "--set", "solver.method=\"relaxation\""],
+        &tmp.path().join("b"),
+    );
     assert_eq!(out.status.code(), Some(3));
     let dir = tmp.path().join("b.incomplete");
     let s = summary(&dir);
@@ -131,7 +158,7 @@ fn sigint_stops_the_run_and_leaves_an_incomplete_directory() {
     let tmp = tempfile::tempdir().unwrap();
     let target = tmp.path().join("k");
     let mut child = iksph()
-        .args(["run", "kirsch", "--quiet", "--set", "domain.dx=0.05"])
+        .args(["run", "kirsch", "--quiet", "--set", "domain.dx=0.05", "--set", "solver.method=\"relaxation\""])
         .arg("--out")
         .arg(&target)
         .stdout(std::process::Stdio::piped())

@@ -28,7 +28,8 @@ fn sim_from(text: &str, overrides: &[&str]) -> Simulation {
 
 /// Numerical settings the measured values below depend on (the defaults when
 /// the tests were written).
-const PINNED: &str = "kappa = 1.3\ncfl = 0.3\ncorrection = true\nviscosity_alpha = 0.2\nviscosity_beta = 0.0\n";
+const PINNED: &str =
+    "method = \"relaxation\"\nkappa = 1.3\ncfl = 0.3\ncorrection = true\nviscosity_alpha = 0.2\nviscosity_beta = 0.0\n";
 
 const ROCK: &str = "[materials.rock]\nE = 10.0e9\nnu = 0.25\nrho = 2500.0\n";
 

@@ -71,6 +71,21 @@ pub struct FractureSpec {
     pub max_failed: usize,
     /// Failure–relaxation rounds allowed at one pressure.
     pub max_rounds: usize,
+    /// How the pressure rises: "events" (the next failure pressure found exactly from the
+    /// state's linear response to the pressure, one most critical particle at a time) or
+    /// "increments" (p_start + k Δp, every violator failing at once).
+    pub protocol: PressureProtocol,
+}
+
+/// How a fracturing run raises the internal water pressure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PressureProtocol {
+    /// Event-driven: the smallest pressure at which an intact particle fails, from the
+    /// affine dependence of the state on the pressure between topology changes.
+    Events,
+    /// Fixed increments Δp.
+    Increments,
 }
 
 impl Default for FractureSpec {
@@ -83,6 +98,7 @@ impl Default for FractureSpec {
             seed: 1,
             max_failed: 0,
             max_rounds: 200,
+            protocol: PressureProtocol::Events,
         }
     }
 }
@@ -271,6 +287,17 @@ pub enum Kinematics {
     Updated,
 }
 
+/// How a quasi-static stage reaches equilibrium.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The tangent stiffness K of the SPH operator assembled and factorised, Newton
+    /// iterations on the force operator to round-off (`crate::protocol::direct`).
+    Direct,
+    /// Dynamic relaxation to `solver.tolerance` (`crate::protocol::relaxation`).
+    Relaxation,
+}
+
 /// Quasi-static (each stage relaxed to equilibrium) or dynamic (fixed duration).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -315,6 +342,9 @@ pub struct SolverSettings {
     pub energy: bool,
     /// Quasi-static or dynamic.
     pub mode: Mode,
+    /// How quasi-static stages are solved: "direct" (default) or "relaxation"; dynamic and
+    /// paper-steps runs always step in time.
+    pub method: Method,
     /// Duration of each stage in dynamic mode (s).
     pub duration: f64,
     /// Steps of each stage in `paper-steps` mode (the last entry repeats).
@@ -351,6 +381,7 @@ impl Default for SolverSettings {
             water_form: WaterForm::Isotropic,
             energy: false,
             mode: Mode::QuasiStatic,
+            method: Method::Direct,
             duration: 0.0,
             stage_steps: vec![4000, 1000, 1000, 4000],
             damping: Damping::Viscous,
@@ -374,6 +405,11 @@ impl SolverSettings {
             t if t > cores => (cores, Some(format!("solver.threads = {t} exceeds the {cores} cores; using {cores}"))),
             t => (t, None),
         }
+    }
+
+    /// Whether quasi-static stages are solved directly (method direct, quasi-static mode).
+    pub fn direct(&self) -> bool {
+        self.method == Method::Direct && self.mode == Mode::QuasiStatic
     }
 
     fn check(&self) -> Result<(), String> {
@@ -412,6 +448,11 @@ impl SolverSettings {
                 "solver.stage_steps = {:?} must be a non-empty list of positive step counts",
                 self.stage_steps
             ));
+        }
+        if self.direct() && self.kinematics != Kinematics::SmallStrain {
+            return Err(
+                "solver.method = \"direct\" needs solver.kinematics = \"small-strain\" (the direct solve linearises the kinematics); set solver.method = \"relaxation\" for updated-Lagrangian runs".into(),
+            );
         }
         if self.mode == Mode::Dynamic && self.duration <= 0.0 {
             return Err(format!("solver.duration = {} must be positive in dynamic mode", self.duration));

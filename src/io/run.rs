@@ -351,7 +351,7 @@ impl Observer for RunWriter {
     }
 
     fn step_done(&mut self, sim: &Simulation, r: &StepReport) {
-        if r.step.is_multiple_of(self.history_every) {
+        if r.iteration || r.step.is_multiple_of(self.history_every) {
             let row = HistoryRow {
                 step: r.step,
                 time: r.time,

@@ -1,6 +1,7 @@
 //! What a run reports while it goes: per-step diagnostics, stage summaries and the
 //! observer trait that output writers and progress bars implement.
 
+use super::direct::DirectReport;
 use crate::sph::Simulation;
 
 /// Per-step diagnostics.
@@ -20,6 +21,8 @@ pub struct StepReport {
     pub residual: f64,
     /// Load factor of ramped loads.
     pub load_factor: f64,
+    /// A Newton iteration of the direct solve (every one goes into the history).
+    pub iteration: bool,
 }
 
 /// Summary of one stage.
@@ -37,6 +40,11 @@ pub struct StageSummary {
     pub converged: bool,
     /// Wall time (s).
     pub wall_time_s: f64,
+    /// "direct" or "relaxation".
+    pub method: &'static str,
+    /// The direct solve's matrix, factorisation, iterations and times.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub direct: Option<DirectReport>,
 }
 
 /// Observer of a run (output writers, progress bars).

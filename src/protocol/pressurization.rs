@@ -13,9 +13,10 @@ use super::observer::{Observer, StageSummary};
 use super::relaxation::{Relaxation, Relaxer};
 use super::water::wet_fissures;
 use crate::config::CaseSpec;
+use crate::config::PressureProtocol;
 use crate::geometry::LiningZone;
-use crate::sph::failure::failure_mode;
-use crate::sph::particles::{FailureMode, Group, Phase};
+use crate::sph::failure::{failure_index, failure_mode};
+use crate::sph::particles::{FailureMode, Group, Phase, Strength};
 use crate::sph::stress::Stress;
 use crate::sph::{Simulation, SolverError};
 
@@ -50,7 +51,10 @@ pub struct ModeCounts {
 /// What a fracturing run found.
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct FractureResult {
-    /// Pressure increment Δp (Pa): the resolution of both critical pressures.
+    /// "events" or "increments" (`fracture.protocol`).
+    pub protocol: &'static str,
+    /// Pressure increment Δp (Pa): the resolution of both critical pressures; 0 for the event
+    /// protocol, whose pressures are exact.
     pub pressure_step: f64,
     /// First pressure at which a particle failed during pressurization (Pa); the true
     /// value lies in (p − Δp, p] unless it is the first pressure tried (see
@@ -74,6 +78,49 @@ pub struct FractureResult {
     pub curve: Vec<(f64, usize)>,
     /// Why the pressurization stopped.
     pub stopped_by: String,
+}
+
+/// Relative tolerance within which failures count as simultaneous (event pressures, failure
+/// indices): symmetric models fail their mirror-image particles together.
+pub const TIE_TOLERANCE: f64 = 1e-6;
+
+/// The smallest pressure q in (p, p_max] at which the stress σ(q) = σ(p) + (q − p) s meets the
+/// criterion of `strength`, with the failure mode there: the first of 64 equal steps at which
+/// the failure index reaches 1, refined by bisection to 1e-12 of the pressure (a failure that
+/// appears and disappears again within one step is not seen); None when none up to p_max.
+pub fn first_failure_pressure(
+    at_p: &Stress,
+    rate: &Stress,
+    p: f64,
+    p_max: f64,
+    strength: &Strength,
+) -> Option<(f64, FailureMode)> {
+    let stress = |q: f64| at_p.add(rate.scale(q - p));
+    let fails = |q: f64| failure_index(&stress(q), strength) >= 1.0;
+    const STEPS: usize = 64;
+    let (mut lo, mut hi) = (p, None);
+    for k in 1..=STEPS {
+        let q = p + (p_max - p) * k as f64 / STEPS as f64;
+        if fails(q) {
+            hi = Some(q);
+            break;
+        }
+        lo = q;
+    }
+    let mut hi = hi?;
+    while hi - lo > 1e-12 * hi.abs().max(1.0) {
+        let mid = 0.5 * (lo + hi);
+        if fails(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let mode = match failure_mode(&stress(hi), strength) {
+        FailureMode::None => FailureMode::Tensile,
+        m => m,
+    };
+    Some((hi, mode))
 }
 
 /// Inner / outer boundary flags of the particles that can fail: a face neighbour is
@@ -166,7 +213,8 @@ impl Fracturing {
     /// Starts with nothing failed.
     pub fn new(sim: &Simulation) -> Fracturing {
         let step = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.pressure_step);
-        Fracturing { result: FractureResult { pressure_step: step, ..Default::default() }, pressure: 0.0, increment: 0 }
+        let result = FractureResult { protocol: "increments", pressure_step: step, ..Default::default() };
+        Fracturing { result, pressure: 0.0, increment: 0 }
     }
 
     /// Sets the water pressure the records carry (paper-steps runs).
@@ -177,7 +225,7 @@ impl Fracturing {
     /// After one step of a paper-steps run: the failures at the current state, and
     /// whether the lining has failed through (recorded once, with the water pressure).
     pub fn fail_and_record(&mut self, sim: &mut Simulation, stage: &str) {
-        if self.fail(sim, stage) > 0
+        if self.fail(sim, stage, false) > 0
             && self.result.failure_pressure.is_none()
             && self.result.failed_through_before_pressurization.is_none()
             && failed_through(sim, &lining(sim))
@@ -198,18 +246,31 @@ impl Fracturing {
         self.result
     }
 
-    /// Marks the particles that fail at the current state, lets water into the fissures
-    /// it reaches, and returns how many failed.
-    fn fail(&mut self, sim: &mut Simulation, stage: &str) -> usize {
-        let zone_centre = springline(sim);
+    /// Marks the particles that fail at the current state — all of them, or with
+    /// `most_critical` only the one with the largest failure index and its ties — lets water
+    /// into the fissures it reaches, and returns how many failed.
+    fn fail(&mut self, sim: &mut Simulation, stage: &str, most_critical: bool) -> usize {
         let p = &sim.model.particles;
-        let mut failed: Vec<(usize, FailureMode)> = (0..p.len())
+        let mut violators: Vec<(usize, FailureMode, f64)> = (0..p.len())
             .filter(|&i| p.phase[i] == Phase::Solid)
             .filter_map(|i| {
-                let mode = failure_mode(&p.stress[i], p.strength[i].as_ref()?);
-                (mode != FailureMode::None).then_some((i, mode))
+                let strength = p.strength[i].as_ref()?;
+                let mode = failure_mode(&p.stress[i], strength);
+                (mode != FailureMode::None).then(|| (i, mode, failure_index(&p.stress[i], strength)))
             })
             .collect();
+        if most_critical {
+            let top = violators.iter().map(|v| v.2).fold(f64::NEG_INFINITY, f64::max);
+            violators.retain(|v| v.2 >= top * (1.0 - TIE_TOLERANCE));
+        }
+        self.fail_these(sim, stage, violators.into_iter().map(|(i, mode, _)| (i, mode)).collect())
+    }
+
+    /// Fails the particles `failed` (with their modes) and the loose debris they leave,
+    /// records them, lets water into the fissures it reaches; returns how many failed.
+    fn fail_these(&mut self, sim: &mut Simulation, stage: &str, mut failed: Vec<(usize, FailureMode)>) -> usize {
+        let zone_centre = springline(sim);
+        let p = &sim.model.particles;
         if failed.is_empty() {
             return 0;
         }
@@ -256,7 +317,7 @@ impl Fracturing {
             if self.pressure > 0.0 && self.result.first_failure.is_none() {
                 self.result.first_failure = Some(record.clone());
                 self.result.initiation_pressure = Some(self.pressure);
-                self.result.initiation_at_first_increment = self.increment == 1;
+                self.result.initiation_at_first_increment = self.increment == 1 && self.result.pressure_step > 0.0;
             }
             if self.pressure == 0.0 {
                 self.result.failed_before_pressurization += 1;
@@ -290,8 +351,9 @@ impl Fracturing {
         failed.len()
     }
 
-    /// Relaxation rounds at the current load until nothing more fails; true when the
-    /// lining has failed through.
+    /// Relaxation rounds at the current load until nothing more fails (every violator per
+    /// round, or with the event protocol the most critical one); true when the lining has
+    /// failed through.
     pub fn settle(
         &mut self,
         sim: &mut Simulation,
@@ -302,9 +364,10 @@ impl Fracturing {
         summaries: &mut Vec<StageSummary>,
     ) -> Result<bool, SolverError> {
         let spec = sim.model.scene.fracture.clone().unwrap_or_default();
+        let most_critical = spec.protocol == PressureProtocol::Events;
         let lining = lining(sim);
         for round in 1..=spec.max_rounds {
-            if self.fail(sim, stage) == 0 {
+            if self.fail(sim, stage, most_critical) == 0 {
                 return Ok(false);
             }
             if failed_through(sim, &lining) {
@@ -325,9 +388,121 @@ impl Fracturing {
         Ok(false)
     }
 
+    /// The pressurization of the last stage (whose actions are applied), by events or by
+    /// increments as `fracture.protocol` says.
+    pub fn pressurize(
+        &mut self,
+        sim: &mut Simulation,
+        relaxer: &mut Relaxer,
+        stage_index: usize,
+        observer: &mut dyn Observer,
+        summaries: &mut Vec<StageSummary>,
+    ) -> Result<(), SolverError> {
+        match sim.model.scene.fracture.as_ref().map(|f| f.protocol) {
+            Some(PressureProtocol::Events) => self.pressurize_by_events(sim, relaxer, stage_index, observer, summaries),
+            _ => self.pressurize_by_increments(sim, relaxer, stage_index, observer, summaries),
+        }
+    }
+
+    /// Event-driven pressurization: between topology changes the state is affine in the
+    /// internal pressure p (all water loads scale with it), so from the settled state at p and
+    /// one solve at p + Δp the stress of every intact particle is σ_i(q) = σ_i(p) + (q − p) s_i;
+    /// the next event is the smallest q ≤ p_max at which a particle meets the criterion
+    /// ([`first_failure_pressure`]). The model is solved at that q, the particles whose event
+    /// lies within the tie tolerance fail, and the model settles at q one most critical
+    /// particle at a time; then the next event. Initiation and failure pressures are exact for
+    /// the discretisation (up to the tie and bisection tolerances), not ±Δp.
+    fn pressurize_by_events(
+        &mut self,
+        sim: &mut Simulation,
+        relaxer: &mut Relaxer,
+        stage_index: usize,
+        observer: &mut dyn Observer,
+        summaries: &mut Vec<StageSummary>,
+    ) -> Result<(), SolverError> {
+        let spec = sim.model.scene.fracture.clone().unwrap_or_default();
+        self.result.pressure_step = 0.0;
+        self.result.protocol = "events";
+        let name = sim.model.stages[stage_index].name.clone();
+        let label = |p: f64| format!("{name} p = {:.4} MPa", p / 1e6);
+        let lining = lining(sim);
+        let mut p = spec.pressure_start;
+        self.pressure = p;
+        set_water_pressure(sim, p);
+        summaries.push(relaxer.relax(sim, stage_index, &label(p), Relaxation::LoadCase, observer)?);
+        if p > 0.0 && self.settle(sim, relaxer, stage_index, &label(p), observer, summaries)? {
+            self.result.failure_pressure = Some(p);
+            self.result.stopped_by = "the lining failed through".into();
+            return Ok(());
+        }
+        loop {
+            // the response to the pressure: one more solve at p + Δp
+            let probe = p + spec.pressure_step;
+            let before = sim.model.particles.stress.clone();
+            set_water_pressure(sim, probe);
+            let probe_label = format!("{name} p = {:.4} MPa (response)", probe / 1e6);
+            summaries.push(relaxer.relax(sim, stage_index, &probe_label, Relaxation::LoadCase, observer)?);
+            let pts = &sim.model.particles;
+            let next = (0..pts.len())
+                .filter(|&i| pts.phase[i] == Phase::Solid)
+                .filter_map(|i| {
+                    let strength = pts.strength[i].as_ref()?;
+                    let rate = pts.stress[i].add(before[i].scale(-1.0)).scale(1.0 / spec.pressure_step);
+                    first_failure_pressure(&before[i], &rate, p, spec.pressure_max, strength)
+                        .map(|(q, mode)| (i, q, mode))
+                })
+                .collect::<Vec<_>>();
+            let Some(event) = next.iter().map(|e| e.1).min_by(f64::total_cmp) else {
+                self.pressure = spec.pressure_max;
+                set_water_pressure(sim, spec.pressure_max);
+                summaries.push(relaxer.relax(
+                    sim,
+                    stage_index,
+                    &label(spec.pressure_max),
+                    Relaxation::LoadCase,
+                    observer,
+                )?);
+                self.result.curve.push((spec.pressure_max, self.result.failures.len()));
+                self.result.stopped_by = format!("p_max = {:.3} MPa reached", spec.pressure_max / 1e6);
+                return Ok(());
+            };
+            self.increment += 1;
+            self.pressure = event;
+            set_water_pressure(sim, event);
+            summaries.push(relaxer.relax(sim, stage_index, &label(event), Relaxation::LoadCase, observer)?);
+            let failing: Vec<(usize, FailureMode)> =
+                next.iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).map(|e| (e.0, e.2)).collect();
+            self.fail_these(sim, &label(event), failing);
+            let mut through = failed_through(sim, &lining);
+            let limit = spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed;
+            if !through && !limit {
+                let round = relaxer.relax(
+                    sim,
+                    stage_index,
+                    &format!("{} round 0", label(event)),
+                    Relaxation::AfterFailure,
+                    observer,
+                )?;
+                summaries.push(round);
+                through = self.settle(sim, relaxer, stage_index, &label(event), observer, summaries)?;
+            }
+            self.result.curve.push((event, self.result.failures.len()));
+            if through {
+                self.result.failure_pressure = Some(event);
+                self.result.stopped_by = "the lining failed through".into();
+                return Ok(());
+            }
+            if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
+                self.result.stopped_by = format!("fracture.max_failed = {} particles failed", spec.max_failed);
+                return Ok(());
+            }
+            p = event;
+        }
+    }
+
     /// The pressure increments of the last stage (whose actions are applied): p = p_start + k Δp,
     /// k = 1, 2, …, each relaxed and settled.
-    pub fn pressurize(
+    fn pressurize_by_increments(
         &mut self,
         sim: &mut Simulation,
         relaxer: &mut Relaxer,

@@ -8,10 +8,11 @@
 
 use std::time::Instant;
 
+use super::direct::Factorised;
 use super::observer::{Observer, StageSummary, StepReport};
 use super::pressurization::Fracturing;
 use crate::config::{Damping, Mode};
-use crate::sph::particles::Phase;
+use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::{Simulation, SolverError};
 
 /// Steps of the paper's in-situ load ramp (§5.3).
@@ -29,13 +30,19 @@ pub enum Relaxation {
     AfterFailure,
 }
 
-/// The dynamic-relaxation driver and the force scales its residuals are measured against.
+/// The quasi-static driver — dynamic relaxation or the direct solve, as `solver.method`
+/// says — and the force scales its residuals are measured against.
 #[derive(Debug, Clone, Default)]
 pub struct Relaxer {
     /// Largest out-of-balance force norm of the current stage (N/m).
     stage_force_reference: f64,
     /// The same of the last load case (the scale of a release after failures).
     load_case_reference: f64,
+    /// The factorised stiffness of the last direct solve (reused while the topology holds).
+    factorised: Option<Factorised>,
+    /// The stage of the last run: a new stage restarts the stage displacement, a further load
+    /// case of the same stage (a pressure increment, a release after failures) does not.
+    stage: Option<usize>,
 }
 
 impl Relaxer {
@@ -82,9 +89,18 @@ impl Relaxer {
         let dynamic = solver.mode == Mode::Dynamic;
         let fixed_steps =
             (solver.mode == Mode::PaperSteps).then(|| solver.stage_steps[index.min(solver.stage_steps.len() - 1)]);
-        sim.start_stage();
+        if self.stage == Some(index) {
+            sim.continue_stage();
+        } else {
+            sim.start_stage();
+        }
+        self.stage = Some(index);
         let load_case = kind == Relaxation::LoadCase;
-        sim.set_rigid_mode_removal(!load_case && !dynamic && !sim.model.boundary.restrains_rigid_motion());
+        // a release after failures leaves a small net force and moment on a model without
+        // supports (dry and wet carriers mixed), in its own round and in every load case after it
+        let released = sim.model.particles.failure.iter().any(|f| *f != FailureMode::None);
+        let free = !dynamic && !sim.model.boundary.restrains_rigid_motion();
+        sim.set_rigid_mode_removal(free && (!load_case || released));
         // after failures the release is local: equilibrium is measured against the force
         // scale of the load case it belongs to, not against the small local imbalance
         self.stage_force_reference =
@@ -93,7 +109,7 @@ impl Relaxer {
         let tiny = 1e-12 * sim.reference_force_scale();
         // a load case must balance on a model without supports; a release after failures
         // is not a load case
-        if load_case && !dynamic && !sim.model.boundary.restrains_rigid_motion() && self.stage_force_reference > tiny {
+        if load_case && free && !released && self.stage_force_reference > tiny {
             let p = &sim.model.particles;
             let (mut net, mut total) = ([0.0; 2], 0.0);
             for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
@@ -105,6 +121,9 @@ impl Relaxer {
             if ratio > 1e-3 {
                 return Err(SolverError::UnsupportedLoad { stage: name.to_string(), net_force_ratio: ratio });
             }
+        }
+        if solver.direct() {
+            return self.solve_directly(sim, name, observer, started, tiny);
         }
         let first_step = sim.step;
         let mut omega = sim.lowest_frequency_estimate();
@@ -144,6 +163,7 @@ impl Relaxer {
                 force_norm: norm,
                 residual,
                 load_factor: sim.load_factor(),
+                iteration: false,
             };
             observer.step_done(sim, &report);
             if super::stop_requested() {
@@ -170,6 +190,70 @@ impl Relaxer {
             kinetic_energy: sim.kinetic_energy(),
             converged,
             wall_time_s: started.elapsed().as_secs_f64(),
+            method: "relaxation",
+            direct: None,
         })
+    }
+
+    /// The stage by the direct solve: K factorised (or the factorisation of the same topology
+    /// reused), Newton iterations to round-off, one history row per iteration.
+    fn solve_directly(
+        &mut self,
+        sim: &mut Simulation,
+        name: &str,
+        observer: &mut dyn Observer,
+        started: Instant,
+        tiny: f64,
+    ) -> Result<StageSummary, SolverError> {
+        if sim.load_factor() < 1.0 {
+            // the paper's in-situ ramp only matters to a time-stepping solution
+            sim.set_load_factor(1.0);
+            sim.continue_stage();
+            self.stage_force_reference = self.stage_force_reference.max(sim.force_norm());
+        }
+        let first_step = sim.step;
+        let reference = self.stage_force_reference;
+        let mut summary = StageSummary {
+            name: name.to_string(),
+            steps: 0,
+            residual: 0.0,
+            kinetic_energy: 0.0,
+            converged: true,
+            wall_time_s: 0.0,
+            method: "direct",
+            direct: None,
+        };
+        if reference > tiny {
+            let reused = self.factorised.as_ref().is_some_and(|f| f.is_current(sim));
+            if !reused {
+                self.factorised = None;
+                self.factorised = Some(Factorised::new(sim, name)?);
+            }
+            let factorised = self.factorised.as_mut().expect("factorised above");
+            let mut row = |sim: &Simulation, residual: f64, force_norm: f64| {
+                let report = StepReport {
+                    step: sim.step,
+                    time: sim.time,
+                    dt: 0.0,
+                    kinetic_energy: 0.0,
+                    force_norm,
+                    residual,
+                    load_factor: sim.load_factor(),
+                    iteration: true,
+                };
+                observer.step_done(sim, &report);
+                if super::stop_requested() {
+                    return Err(SolverError::Interrupted { stage: name.to_string(), step: sim.step });
+                }
+                Ok(())
+            };
+            let (residual, report) = factorised.solve(sim, reference, reused, name, &mut row)?;
+            summary.residual = residual;
+            summary.converged = residual <= sim.model.scene.solver.tolerance;
+            summary.direct = Some(report);
+        }
+        summary.steps = sim.step - first_step;
+        summary.wall_time_s = started.elapsed().as_secs_f64();
+        Ok(summary)
     }
 }

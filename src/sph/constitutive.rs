@@ -64,9 +64,33 @@ pub fn update(
     energy: bool,
     spin: bool,
 ) -> (f64, Stress, f64, Stress) {
+    let rho = s.density * (1.0 - dt * (grad_v[0][0] + grad_v[1][1]));
+    update_to_density(s, eos, grad_v, dt, rho, energy, spin)
+}
+
+/// The update of [`update`] for a finite displacement increment with gradient `grad_u`
+/// (dt = 1, v = Δu): the density by the exact integral ρ ← ρ exp(−∇·Δu) of the continuity
+/// equation, so that one large increment reaches the state that many small steps do.
+pub fn update_by_increment(
+    s: &StressState,
+    eos: &EosParameters,
+    grad_u: Mat2,
+    energy: bool,
+) -> (f64, Stress, f64, Stress) {
+    let rho = s.density * (-(grad_u[0][0] + grad_u[1][1])).exp();
+    update_to_density(s, eos, grad_u, 1.0, rho, energy, false)
+}
+
+fn update_to_density(
+    s: &StressState,
+    eos: &EosParameters,
+    grad_v: Mat2,
+    dt: f64,
+    rho: f64,
+    energy: bool,
+    spin: bool,
+) -> (f64, Stress, f64, Stress) {
     let g = grad_v;
-    let div = g[0][0] + g[1][1];
-    let rho = s.density * (1.0 - dt * div);
     let tau = s.deviatoric.add(deviatoric_stress_rate(&s.deviatoric, g, s.shear_modulus, spin).scale(dt));
     let mut e = s.energy;
     if energy {

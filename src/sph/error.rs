@@ -30,6 +30,19 @@ pub enum SolverError {
         /// The last step taken.
         step: u64,
     },
+    /// The stiffness of a direct solve is singular: a body that nothing holds, or a mechanism.
+    Singular {
+        /// The stage.
+        stage: String,
+        /// What was found.
+        what: String,
+        /// The first (at most 20) particles of the body involved, if one was found.
+        particles: Vec<usize>,
+        /// How many particles the body has (0 when none was found).
+        count: usize,
+        /// Centroid of the body's reference positions (NaN when none was found).
+        centroid: [f64; 2],
+    },
     /// A stage did not reach the tolerance within the step limit.
     StepLimit {
         /// The stage.
@@ -55,6 +68,17 @@ impl std::fmt::Display for SolverError {
                 f,
                 "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
             ),
+            SolverError::Singular { stage, what, particles, count, centroid } => {
+                write!(f, "stage \"{stage}\": the stiffness is singular: {what}")?;
+                if *count > 0 {
+                    write!(
+                        f,
+                        "; {count} particles around ({:.3}, {:.3}) m, first {:?}; add a support or let the fracture protocol remove them",
+                        centroid[0], centroid[1], particles
+                    )?;
+                }
+                Ok(())
+            }
             SolverError::Interrupted { stage, step } => {
                 write!(f, "interrupted in stage \"{stage}\" after step {step}")
             }

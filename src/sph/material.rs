@@ -62,6 +62,22 @@ pub fn mie_gruneisen_pressure(eos: &EosParameters, bulk_modulus: f64, eta: f64, 
     (1.0 - 0.5 * eos.gruneisen * eta) * hugoniot + eos.gruneisen * rho * specific_energy
 }
 
+/// Tangent dp/dη of [`mie_gruneisen_pressure`] at fixed specific energy, with ρ = ρ_ref (1 + η):
+/// the bulk stiffness of the linearised EOS (K at η = 0).
+pub fn mie_gruneisen_tangent(eos: &EosParameters, bulk_modulus: f64, eta: f64, reference_density: f64, e: f64) -> f64 {
+    let (hugoniot, slope) = if eta > 0.0 {
+        let q = 1.0 - (eos.hugoniot_slope - 1.0) * eta;
+        let p = bulk_modulus * eta * (1.0 + eta) / (q * q);
+        let dp =
+            bulk_modulus * ((1.0 + 2.0 * eta) * q + 2.0 * (eos.hugoniot_slope - 1.0) * eta * (1.0 + eta)) / q.powi(3);
+        (p, dp)
+    } else {
+        (bulk_modulus * eta, bulk_modulus)
+    };
+    let g = eos.gruneisen;
+    -0.5 * g * hugoniot + (1.0 - 0.5 * g * eta) * slope + g * reference_density * e
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -87,5 +103,19 @@ mod tests {
         let eta = 1e-2;
         let p = m.eos_pressure(eta, 2550.0, 0.0);
         assert!((p / (m.bulk_modulus * eta) - 1.0).abs() < 2e-4);
+    }
+
+    #[test]
+    fn eos_tangent_is_the_derivative_of_the_pressure() {
+        let eos = EosParameters { gruneisen: 1.5, hugoniot_slope: 1.4 };
+        let (k, rho_ref, e) = (8e9, 2500.0, 300.0);
+        let p = |eta: f64| mie_gruneisen_pressure(&eos, k, eta, rho_ref * (1.0 + eta), e);
+        for eta in [-3e-3, -1e-5, 1e-5, 2e-3, 4e-2] {
+            let h = 1e-7;
+            let fd = (p(eta + h) - p(eta - h)) / (2.0 * h);
+            let t = mie_gruneisen_tangent(&eos, k, eta, rho_ref, e);
+            assert!((t - fd).abs() < 1e-6 * k, "eta {eta}: tangent {t}, difference {fd}");
+        }
+        assert_eq!(mie_gruneisen_tangent(&EosParameters::default(), k, 0.0, rho_ref, 0.0), k);
     }
 }

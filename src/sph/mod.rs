@@ -15,6 +15,7 @@ pub mod model;
 pub mod neighbours;
 pub mod particles;
 pub mod simulation;
+pub mod stiffness;
 pub mod stress;
 pub mod tensor2;
 

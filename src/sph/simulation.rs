@@ -25,9 +25,11 @@ use super::error::SolverError;
 use super::forces::viscosity::Viscosity;
 use super::forces::{self, ForceInput, carrier_load, rigid_modes};
 use super::gradient::{self, GradientInput};
+use super::material::mie_gruneisen_tangent;
 use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
 use super::particles::{Phase, PointState};
+use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
 use crate::config::{InSitu, Kinematics, WaterForm};
@@ -73,6 +75,8 @@ pub struct Simulation {
     /// Current time step (s).
     pub dt: f64,
     load_factor: f64,
+    /// Counts topology changes (a cached factorisation of K is valid while it is unchanged).
+    topology_version: u64,
     /// Remove the net force (releases after failures on a model without supports).
     remove_net_force: bool,
     energy_bound: f64,
@@ -160,6 +164,7 @@ impl Simulation {
             time: 0.0,
             dt: 0.0,
             load_factor: if ramp { 0.0 } else { 1.0 },
+            topology_version: 0,
             remove_net_force: false,
             energy_bound: f64::INFINITY,
             modules,
@@ -294,8 +299,9 @@ impl Simulation {
             carrier_load::second_row(&self.model.particles.phase, &self.neighbours, &self.pair_kernel, &own_load);
     }
 
-    /// Density, pressure and deviatoric stress update of the solids over dt.
-    fn update_stress(&mut self, dt: f64) {
+    /// Density, pressure and deviatoric stress update of the solids over dt, or (`dt` None) by
+    /// the finite displacement increment whose gradient `velocity_gradient` holds.
+    fn update_stress(&mut self, dt: Option<f64>) {
         let energy = self.model.scene.solver.energy;
         let spin = self.model.scene.solver.kinematics == Kinematics::Updated;
         let materials = &self.model.materials;
@@ -318,7 +324,10 @@ impl Simulation {
                     bulk_modulus: p.bulk_modulus[i],
                 };
                 let eos = &materials[p.material[i] as usize].spec.eos;
-                Some(constitutive::update(&state, eos, grads[i], dt, energy, spin))
+                Some(match dt {
+                    Some(dt) => constitutive::update(&state, eos, grads[i], dt, energy, spin),
+                    None => constitutive::update_by_increment(&state, eos, grads[i], energy),
+                })
             })
             .collect();
         for (i, u) in updated.into_iter().enumerate() {
@@ -442,7 +451,7 @@ impl Simulation {
             self.compute_pair_kernel();
         }
         self.compute_velocity_gradients();
-        self.update_stress(dt);
+        self.update_stress(Some(dt));
         self.refresh_points();
         self.previous_force.clone_from(&self.force);
         self.compute_forces();
@@ -565,6 +574,7 @@ impl Simulation {
         self.compute_pair_kernel();
         self.stage_points.clone_from(&self.points);
         self.carried_force.iter_mut().for_each(|c| *c = [0.0; 2]);
+        self.topology_version += 1;
         self.evaluate();
         let p = &mut self.model.particles;
         for i in 0..p.len() {
@@ -575,12 +585,87 @@ impl Simulation {
         self.refresh_points();
     }
 
+    /// Particle positions of the kernel configuration (where kernels and corrections were
+    /// evaluated: the stage start or the last neighbour rebuild).
+    pub fn kernel_configuration(&self) -> &[[f64; 2]] {
+        &self.kernel_points[..self.model.particles.len()]
+    }
+
+    /// How many topology changes the model has seen: the stiffness K (and a factorisation of
+    /// it) changes with this, not with the loads.
+    pub fn topology_version(&self) -> u64 {
+        self.topology_version
+    }
+
+    /// The tangent stiffness K = −∂f/∂u of the force operator at the current state (small-strain
+    /// kinematics; see [`super::stiffness`]).
+    pub fn stiffness(&self) -> Stiffness {
+        let p = &self.model.particles;
+        let bulk_tangent: Vec<f64> = (0..p.len())
+            .map(|i| {
+                if p.phase[i] != Phase::Solid {
+                    return 0.0;
+                }
+                let eos = &self.model.materials[p.material[i] as usize].spec.eos;
+                let ratio = p.density[i] / p.reference_density[i];
+                let e = p.energy[i];
+                ratio * mie_gruneisen_tangent(eos, p.bulk_modulus[i], ratio - 1.0, p.reference_density[i], e)
+            })
+            .collect();
+        stiffness::assemble(&StiffnessInput {
+            phase: &p.phase,
+            shear_modulus: &p.shear_modulus,
+            bulk_tangent: &bulk_tangent,
+            ghosts: &self.model.ghosts,
+            neighbours: &self.neighbours,
+            pair_kernel: &self.pair_kernel,
+            pair_crack: &self.pair_crack,
+            kernel_points: &self.kernel_points,
+            point_states: &self.point_states,
+            correction: &self.correction,
+            hourglass: self.model.scene.solver.hourglass,
+        })
+    }
+
+    /// Moves the solids by the displacement increment `du` (one per particle) in one update —
+    /// the stresses by the same constitutive law as a time step, with v dt = Δu — and
+    /// evaluates the forces there: one iteration of the direct solve. Counts as a step.
+    pub fn apply_displacement(&mut self, du: &[[f64; 2]]) -> Result<(), SolverError> {
+        {
+            let p = &mut self.model.particles;
+            for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
+                p.velocity[i] = du[i];
+                p.position[i] = [p.position[i][0] + du[i][0], p.position[i][1] + du[i][1]];
+            }
+        }
+        self.refresh_points();
+        if self.rebuild.needs_rebuild(&self.points) {
+            self.rebuild_neighbours();
+            self.compute_pair_kernel();
+        }
+        self.compute_velocity_gradients();
+        self.update_stress(None);
+        self.model.particles.velocity.iter_mut().for_each(|v| *v = [0.0; 2]);
+        // the carrier loads follow the new stresses at once (a time step lets them lag a step)
+        self.evaluate();
+        self.step += 1;
+        self.check_health()
+    }
+
     /// Begins a stage or load case at the current state: the stage displacement (the hourglass
     /// control's reference) restarts, forces are evaluated and the kinetic-energy bound of the
     /// blow-up check is set from the loads.
     pub fn start_stage(&mut self) {
         self.refresh_points();
         self.stage_points.clone_from(&self.points);
+        self.continue_stage();
+    }
+
+    /// Begins another load case of the same stage (a pressure increment): as
+    /// [`Simulation::start_stage`] but the stage displacement, from which the hourglass control
+    /// measures, runs on — otherwise every increment would release the hourglass force of the
+    /// displacement before it, and the state would depend on the increments taken.
+    pub fn continue_stage(&mut self) {
         self.evaluate();
         self.energy_bound = self.compute_energy_bound();
     }

@@ -1,0 +1,394 @@
+//! Quasi-static equilibrium by a direct solve (`solver.method = "direct"`): the tangent
+//! stiffness K of the SPH force operator ([`crate::sph::stiffness`]) is factorised once per
+//! topology with `faer`'s sparse Cholesky (K symmetric) or LU (K not symmetric: traction
+//! edges, whose ghosts copy the tangential stress of their source, couple one way), and the
+//! stage is solved by the Newton iteration u ← u + K⁻¹ f(u) on the real force operator, which
+//! differs from the linear one only by the EOS's curvature: two or three iterations reach
+//! round-off, to the same equilibrium of the same discretisation that dynamic relaxation
+//! approaches. Loads change without refactorising (the pressure increments of fracturing).
+//!
+//! Rigid modes that no support holds (a model without rollers or fixed edges, cases.md's
+//! crack block) are pinned: one particle near the centre holds the translations and one far
+//! from it the rotation; the rigid part of the load (its net force and moment, round-off
+//! and the release after failures) is removed first, as the relaxation does after failures,
+//! and the rigid part of the solution after, so the body's centre of mass does not move. A
+//! free rigid mode of any other connected body (a piece cut off by failures) makes K
+//! singular: the solve stops with [`SolverError::Singular`] naming its particles.
+
+use std::time::Instant;
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, Lu};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::{Mat, Side};
+use serde::Serialize;
+
+use crate::sph::particles::Phase;
+use crate::sph::stiffness::Stiffness;
+use crate::sph::{Simulation, SolverError};
+
+/// Relative residual at which the Newton iteration stops (round-off of the force sums).
+pub const ROUND_OFF_RESIDUAL: f64 = 1e-10;
+/// Newton iterations per solve before the solve gives up.
+pub const MAX_ITERATIONS: u64 = 50;
+/// Asymmetry max |K − Kᵀ| / max |K| below which K is factorised by Cholesky.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
+/// ‖K φ‖ / (max K_ii ‖φ‖) below which a rigid mode φ of a body is free.
+const FREE_MODE: f64 = 1e-8;
+
+/// What one direct solve did (in `summary.json` with each stage).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DirectReport {
+    /// "cholesky" or "lu".
+    pub factorization: &'static str,
+    /// Unknowns (two per solid particle, less the pinned ones).
+    pub unknowns: usize,
+    /// Non-zeros of K.
+    pub non_zeros: usize,
+    /// max |K − Kᵀ| / max |K|.
+    pub asymmetry: f64,
+    /// Rigid modes pinned (model without supports).
+    pub pinned_modes: usize,
+    /// Whether the factorisation of an earlier solve (same topology) was reused.
+    pub reused_factorization: bool,
+    /// Newton iterations (one back-substitution and one force evaluation each).
+    pub iterations: u64,
+    /// ‖f − K u‖/‖f‖ of the last linear solve.
+    pub linear_residual: f64,
+    /// Assembly of K (s).
+    pub assembly_s: f64,
+    /// Symbolic and numeric factorisation (s).
+    pub factorization_s: f64,
+    /// Back-substitutions and force evaluations (s).
+    pub solve_s: f64,
+}
+
+#[derive(Debug, Clone)]
+enum Factor {
+    Cholesky(Llt<usize, f64>),
+    /// The LU of Kᵀ (the block rows of K are the columns of Kᵀ); solved transposed.
+    Lu(Box<Lu<usize, f64>>),
+}
+
+/// A factorised stiffness with its numbering of the unknowns, valid for one topology.
+#[derive(Debug, Clone)]
+pub struct Factorised {
+    topology_version: u64,
+    stiffness: Stiffness,
+    /// Unknown of (particle, component), `usize::MAX` for non-solids and pinned ones.
+    unknown: Vec<[usize; 2]>,
+    unknowns: usize,
+    /// The free rigid modes of the body (removed from loads and solutions).
+    free_modes: Vec<Vec<[f64; 2]>>,
+    /// Mass of each solid particle, zero elsewhere (the weight of the rigid modes).
+    mass: Vec<f64>,
+    factor: Factor,
+    report: DirectReport,
+}
+
+/// The three rigid modes (x, y translation, rotation about the centroid) over `members`, in
+/// the kernel configuration (where K's null space is exact).
+fn rigid_modes(sim: &Simulation, members: &[usize]) -> [Vec<[f64; 2]>; 3] {
+    let x = sim.kernel_configuration();
+    let n = sim.model.particles.len();
+    let c = [0, 1].map(|a| members.iter().map(|&i| x[i][a]).sum::<f64>() / members.len() as f64);
+    let mut modes = [vec![[0.0; 2]; n], vec![[0.0; 2]; n], vec![[0.0; 2]; n]];
+    for &i in members {
+        let r = [x[i][0] - c[0], x[i][1] - c[1]];
+        modes[0][i] = [1.0, 0.0];
+        modes[1][i] = [0.0, 1.0];
+        modes[2][i] = [-r[1], r[0]];
+    }
+    modes
+}
+
+/// Connected bodies of solid particles through the blocks of K, largest first.
+fn bodies(k: &Stiffness, phase: &[Phase]) -> Vec<Vec<usize>> {
+    let n = k.len();
+    let mut seen = vec![false; n];
+    let mut bodies = Vec::new();
+    for start in 0..n {
+        if seen[start] || phase[start] != Phase::Solid {
+            continue;
+        }
+        seen[start] = true;
+        let (mut stack, mut body) = (vec![start], Vec::new());
+        while let Some(i) = stack.pop() {
+            body.push(i);
+            for (m, _) in k.row(i) {
+                if !seen[m] {
+                    seen[m] = true;
+                    stack.push(m);
+                }
+            }
+        }
+        body.sort_unstable();
+        bodies.push(body);
+    }
+    bodies.sort_by_key(|b| std::cmp::Reverse(b.len()));
+    bodies
+}
+
+fn dot(a: &[[f64; 2]], b: &[[f64; 2]], weight: &dyn Fn(usize) -> f64) -> f64 {
+    a.iter().zip(b).enumerate().map(|(i, (x, y))| weight(i) * (x[0] * y[0] + x[1] * y[1])).sum()
+}
+
+fn norm(a: &[[f64; 2]]) -> f64 {
+    dot(a, a, &|_| 1.0).sqrt()
+}
+
+/// Removes the rigid part of a displacement (`load` false: u ← u − Φ c, (ΦᵀMΦ) c = ΦᵀM u, the
+/// centre of mass stays) or of a load (`load` true: f ← f − MΦ c, (ΦᵀMΦ) c = Φᵀ f, a rigid
+/// acceleration, leaving Φᵀ f = 0) for the rigid modes Φ and the masses M (zero off the body).
+fn remove_modes(v: &mut [[f64; 2]], modes: &[Vec<[f64; 2]>], mass: &[f64], load: bool) {
+    let k = modes.len();
+    if k == 0 {
+        return;
+    }
+    let m = |i: usize| mass[i];
+    let mut gram = vec![vec![0.0; k]; k];
+    let mut rhs = vec![0.0; k];
+    for a in 0..k {
+        rhs[a] = if load { dot(&modes[a], v, &|_| 1.0) } else { dot(&modes[a], v, &m) };
+        for b in 0..k {
+            gram[a][b] = dot(&modes[a], &modes[b], &m);
+        }
+    }
+    // Gaussian elimination on the (at most 3×3, positive definite) Gram system
+    for col in 0..k {
+        for row in col + 1..k {
+            let f = gram[row][col] / gram[col][col];
+            let pivot_row = gram[col].clone();
+            for (g, p) in gram[row].iter_mut().zip(&pivot_row).skip(col) {
+                *g -= f * p;
+            }
+            rhs[row] -= f * rhs[col];
+        }
+    }
+    let mut c = vec![0.0; k];
+    for row in (0..k).rev() {
+        let s: f64 = (row + 1..k).map(|j| gram[row][j] * c[j]).sum();
+        c[row] = (rhs[row] - s) / gram[row][row];
+    }
+    for (i, vi) in v.iter_mut().enumerate() {
+        let scale = if load { mass[i] } else { 1.0 };
+        for (a, mode) in modes.iter().enumerate() {
+            vi[0] -= scale * c[a] * mode[i][0];
+            vi[1] -= scale * c[a] * mode[i][1];
+        }
+    }
+}
+
+impl Factorised {
+    /// Assembles and factorises K at the current state of `sim` (stage `stage` for errors).
+    pub fn new(sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
+        // faer's parallel kernels split their sums by the number of threads: sequential
+        // factorisations and solves keep the results independent of `solver.threads`
+        faer::set_global_parallelism(faer::Par::Seq);
+        let started = Instant::now();
+        let stiffness = sim.stiffness();
+        let assembly_s = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let p = &sim.model.particles;
+        let n = p.len();
+        let diagonal = |i: usize| stiffness.block(i, i).map_or(0.0, |b| b[0][0].abs().max(b[1][1].abs()));
+        let mut unknown = vec![[usize::MAX; 2]; n];
+        let mut free_modes = Vec::new();
+        let mut pinned_modes = 0;
+        let free_body = !sim.model.boundary.restrains_rigid_motion();
+        for (b, body) in bodies(&stiffness, &p.phase).iter().enumerate() {
+            let scale = body.iter().map(|&i| diagonal(i)).fold(0.0, f64::max);
+            let free: Vec<Vec<[f64; 2]>> = rigid_modes(sim, body)
+                .into_iter()
+                .filter(|mode| norm(&stiffness.apply(mode)) <= FREE_MODE * scale * norm(mode))
+                .collect();
+            if free.is_empty() {
+                continue;
+            }
+            if b > 0 || !free_body {
+                return Err(singular(sim, stage, body, "a body that no support holds (a piece cut off by failures)"));
+            }
+            pinned_modes = free.len();
+            free_modes = free;
+        }
+        // pins: translations at the particle nearest the centroid, rotation at the farthest one
+        let mut pinned = vec![[false; 2]; n];
+        if !free_modes.is_empty() {
+            let solids: Vec<usize> = (0..n).filter(|&i| p.phase[i] == Phase::Solid).collect();
+            let c = [0, 1].map(|a| solids.iter().map(|&i| p.position[i][a]).sum::<f64>() / solids.len() as f64);
+            let distance = |i: usize| (p.position[i][0] - c[0]).hypot(p.position[i][1] - c[1]);
+            let centre = *solids.iter().min_by(|&&a, &&b| distance(a).total_cmp(&distance(b))).expect("a solid");
+            let far = *solids.iter().max_by(|&&a, &&b| distance(a).total_cmp(&distance(b))).expect("a solid");
+            for mode in &free_modes {
+                if mode[centre] == [1.0, 0.0] {
+                    pinned[centre][0] = true;
+                } else if mode[centre] == [0.0, 1.0] {
+                    pinned[centre][1] = true;
+                } else {
+                    let r = [p.position[far][0] - p.position[centre][0], p.position[far][1] - p.position[centre][1]];
+                    pinned[far][if r[0].abs() >= r[1].abs() { 1 } else { 0 }] = true;
+                }
+            }
+        }
+        let mut unknowns = 0;
+        for i in (0..n).filter(|&i| p.phase[i] == Phase::Solid) {
+            for a in 0..2 {
+                if !pinned[i][a] {
+                    unknown[i][a] = unknowns;
+                    unknowns += 1;
+                }
+            }
+        }
+        let asymmetry = stiffness.asymmetry();
+        let cholesky = asymmetry <= SYMMETRY_TOLERANCE;
+        // the block rows of K as the columns of Kᵀ (the lower triangle only for Cholesky)
+        let (mut col_ptr, mut row_idx, mut values) = (vec![0usize], Vec::new(), Vec::new());
+        for i in 0..n {
+            for a in 0..2 {
+                let col = unknown[i][a];
+                if col == usize::MAX {
+                    continue;
+                }
+                for (m, block) in stiffness.row(i) {
+                    for c in 0..2 {
+                        let row = unknown[m][c];
+                        if row != usize::MAX && (!cholesky || row >= col) {
+                            row_idx.push(row);
+                            values.push(block[a][c]);
+                        }
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, col_ptr, None, row_idx);
+        let matrix = SparseColMat::new(symbolic, values);
+        let factor = if cholesky {
+            matrix.sp_cholesky(Side::Lower).map(Factor::Cholesky).map_err(|e| {
+                singular(
+                    sim,
+                    stage,
+                    &[],
+                    &format!("K is not positive definite ({e:?}): a mechanism the hourglass control does not hold"),
+                )
+            })?
+        } else {
+            matrix
+                .sp_lu()
+                .map(|lu| Factor::Lu(Box::new(lu)))
+                .map_err(|e| singular(sim, stage, &[], &format!("K is singular ({e:?})")))?
+        };
+        let report = DirectReport {
+            factorization: if cholesky { "cholesky" } else { "lu" },
+            unknowns,
+            non_zeros: stiffness.non_zeros(),
+            asymmetry,
+            pinned_modes,
+            reused_factorization: false,
+            iterations: 0,
+            linear_residual: 0.0,
+            assembly_s,
+            factorization_s: started.elapsed().as_secs_f64(),
+            solve_s: 0.0,
+        };
+        let mass = (0..n).map(|i| if p.phase[i] == Phase::Solid { p.mass[i] } else { 0.0 }).collect();
+        let topology_version = sim.topology_version();
+        Ok(Factorised { topology_version, stiffness, unknown, unknowns, free_modes, mass, factor, report })
+    }
+
+    /// Whether this factorisation belongs to the current topology of `sim`.
+    pub fn is_current(&self, sim: &Simulation) -> bool {
+        self.topology_version == sim.topology_version()
+    }
+
+    /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed) and the
+    /// linear residual ‖f − K Δu‖/‖f‖.
+    fn increment(&self, force: &[[f64; 2]]) -> (Vec<[f64; 2]>, f64) {
+        let mut rhs = Mat::<f64>::zeros(self.unknowns, 1);
+        for (i, idx) in self.unknown.iter().enumerate() {
+            for a in 0..2 {
+                if idx[a] != usize::MAX {
+                    rhs[(idx[a], 0)] = force[i][a];
+                }
+            }
+        }
+        match &self.factor {
+            Factor::Cholesky(llt) => llt.solve_in_place(rhs.as_mut()),
+            Factor::Lu(lu) => lu.solve_transpose_in_place(rhs.as_mut()),
+        }
+        let mut du: Vec<[f64; 2]> =
+            self.unknown.iter().map(|idx| idx.map(|k| if k == usize::MAX { 0.0 } else { rhs[(k, 0)] })).collect();
+        remove_modes(&mut du, &self.free_modes, &self.mass, false);
+        let ku = self.stiffness.apply(&du);
+        let diff: Vec<[f64; 2]> = force.iter().zip(&ku).map(|(f, k)| [f[0] - k[0], f[1] - k[1]]).collect();
+        let linear_residual = norm(&diff) / norm(force).max(f64::MIN_POSITIVE);
+        (du, linear_residual)
+    }
+
+    /// The out-of-balance force of `sim` with the free rigid part removed.
+    fn balanced_force(&self, sim: &Simulation) -> Vec<[f64; 2]> {
+        let p = &sim.model.particles;
+        let mut f: Vec<[f64; 2]> =
+            (0..p.len()).map(|i| if p.phase[i] == Phase::Solid { sim.force[i] } else { [0.0; 2] }).collect();
+        remove_modes(&mut f, &self.free_modes, &self.mass, true);
+        f
+    }
+
+    /// Newton iterations from the current state until the residual ‖f‖ / `reference` reaches
+    /// round-off or stops falling; `report` gets (residual, ‖f‖) after each iteration.
+    /// Returns the residual reached and the iterations' report.
+    pub fn solve(
+        &mut self,
+        sim: &mut Simulation,
+        reference: f64,
+        reused: bool,
+        stage: &str,
+        report: &mut dyn FnMut(&Simulation, f64, f64) -> Result<(), SolverError>,
+    ) -> Result<(f64, DirectReport), SolverError> {
+        let started = Instant::now();
+        let mut force = self.balanced_force(sim);
+        let mut residual = norm(&force) / reference;
+        let (mut iterations, mut linear_residual, mut stalled) = (0, 0.0, 0);
+        while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
+            let (du, linear) = self.increment(&force);
+            linear_residual = linear;
+            if du.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(singular(sim, stage, &[], "the solve gave a non-finite displacement"));
+            }
+            sim.apply_displacement(&du)?;
+            iterations += 1;
+            force = self.balanced_force(sim);
+            let next = norm(&force) / reference;
+            stalled = if next > 0.5 * residual { stalled + 1 } else { 0 };
+            residual = next;
+            report(sim, residual, norm(&force))?;
+        }
+        let mut out = self.report.clone();
+        out.reused_factorization = reused;
+        out.iterations = iterations;
+        out.linear_residual = linear_residual;
+        out.solve_s = started.elapsed().as_secs_f64();
+        if reused {
+            out.assembly_s = 0.0;
+            out.factorization_s = 0.0;
+        }
+        Ok((residual, out))
+    }
+}
+
+/// The error for a singular K: the stage, what, and the particles involved (a body, or none).
+fn singular(sim: &Simulation, stage: &str, body: &[usize], what: &str) -> SolverError {
+    let p = &sim.model.particles;
+    let centroid = if body.is_empty() {
+        [f64::NAN; 2]
+    } else {
+        [0, 1].map(|a| body.iter().map(|&i| p.reference[i][a]).sum::<f64>() / body.len() as f64)
+    };
+    SolverError::Singular {
+        stage: stage.to_string(),
+        what: what.to_string(),
+        particles: body.iter().take(20).copied().collect(),
+        count: body.len(),
+        centroid,
+    }
+}

@@ -1,0 +1,465 @@
+//! The tangent stiffness K = −∂f/∂u of the quasi-static force operator of
+//! [`super::forces`] in small-strain kinematics, assembled exactly (not by differences) as a
+//! sparse matrix of 2×2 blocks: dynamic relaxation iterates toward K u = f, the direct solve
+//! of `crate::protocol::direct` solves it.
+//!
+//! The force is affine in the displacement u of the solids once the EOS is linearised: the
+//! corrected gradient ∇u_i = Σ_j V_j (u_j − u_i) ⊗ L_i ∇W_ij (mirror ghosts move with their
+//! source, reflected), the stress σ_i = σ_i⁰ + D_i : sym ∇u_i (plane strain, tangent bulk
+//! stiffness of the Mie–Grüneisen EOS at the current density), the internal force and the
+//! hourglass control through the same pair sums as the force pass, and the carrier load,
+//! which moves with the tangential stress that traction ghosts copy from their source. The
+//! chain is assembled per particle in sparse rows (gradient → stress and hourglass → force),
+//! each row in a fixed order, so K does not depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::boundary::{Ghost, GhostKind};
+use super::forces::hourglass::pair_coefficient;
+use super::gradient::point_correction;
+use super::neighbours::NeighbourList;
+use super::particles::{Phase, PointState};
+use super::tensor2::{Mat2, apply};
+
+/// A 2×2 block: `block[a][c]` couples force component a of the row particle with
+/// displacement component c of the column particle.
+pub type Block = [[f64; 2]; 2];
+
+/// The stiffness matrix in block-row form: one row per particle (empty for non-solids),
+/// columns sorted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stiffness {
+    /// Start of each particle's row in `columns` and `blocks` (length particles + 1).
+    pub offsets: Vec<usize>,
+    /// Column particle of each block.
+    pub columns: Vec<u32>,
+    /// The blocks K_im = −∂f_i/∂u_m.
+    pub blocks: Vec<Block>,
+}
+
+impl Stiffness {
+    /// Number of particle rows.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The blocks of row i with their column particles.
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, &Block)> {
+        let range = self.offsets[i]..self.offsets[i + 1];
+        self.columns[range.clone()].iter().map(|&m| m as usize).zip(&self.blocks[range])
+    }
+
+    /// Scalar non-zeros (4 per block).
+    pub fn non_zeros(&self) -> usize {
+        4 * self.blocks.len()
+    }
+
+    /// K u for displacements u of every particle.
+    pub fn apply(&self, u: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        (0..self.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut f = [0.0; 2];
+                for (m, b) in self.row(i) {
+                    for (a, fa) in f.iter_mut().enumerate() {
+                        *fa += b[a][0] * u[m][0] + b[a][1] * u[m][1];
+                    }
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// max |K_im − K_miᵀ| over max |K_im|: the asymmetry of the operator.
+    pub fn asymmetry(&self) -> f64 {
+        let largest = self.blocks.iter().flatten().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        let worst = (0..self.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut worst = 0.0f64;
+                for (m, b) in self.row(i) {
+                    let t = self.block(m, i);
+                    for a in 0..2 {
+                        for c in 0..2 {
+                            worst = worst.max((b[a][c] - t.map_or(0.0, |t| t[c][a])).abs());
+                        }
+                    }
+                }
+                worst
+            })
+            .reduce(|| 0.0, f64::max);
+        if largest > 0.0 { worst / largest } else { 0.0 }
+    }
+
+    /// Block (i, m), if stored.
+    pub fn block(&self, i: usize, m: usize) -> Option<&Block> {
+        let range = self.offsets[i]..self.offsets[i + 1];
+        let cols = &self.columns[range.clone()];
+        cols.binary_search(&(m as u32)).ok().map(|k| &self.blocks[range.start + k])
+    }
+}
+
+/// What the assembly reads: the state of the force pass at the start of a solve.
+pub struct StiffnessInput<'a> {
+    /// Phase of each particle.
+    pub phase: &'a [Phase],
+    /// Shear modulus G of each particle (Pa).
+    pub shear_modulus: &'a [f64],
+    /// Tangent bulk stiffness of each particle: dp/dε_v of the EOS at its density (Pa).
+    pub bulk_tangent: &'a [f64],
+    /// The ghosts (points n.. of the neighbour lists).
+    pub ghosts: &'a [Ghost],
+    /// Neighbour lists of the particles over particles then ghosts.
+    pub neighbours: &'a NeighbourList,
+    /// ∇_i W_ij and W_ij of every pair (CSR order).
+    pub pair_kernel: &'a [([f64; 2], f64)],
+    /// Crack index + 1 crossed by every pair, 0 for none.
+    pub pair_crack: &'a [u16],
+    /// Positions of the kernel configuration (particles then ghosts).
+    pub kernel_points: &'a [[f64; 2]],
+    /// Particles then ghosts as their neighbours see them (solid flag, volume).
+    pub point_states: &'a [PointState],
+    /// Correction matrix L_i of each particle.
+    pub correction: &'a [Mat2],
+    /// Hourglass control α (off when ≤ 0).
+    pub hourglass: f64,
+}
+
+/// A sparse row: (column particle, coefficient) sorted by column.
+type Row<T> = Vec<(u32, T)>;
+
+/// The carrier-load sensitivity of one particle: (source particle, weight, stress component
+/// 0 = xx or 1 = yy) of the traction ghosts whose stress its mean carrier stress follows.
+type LoadRow = Vec<(u32, f64, usize)>;
+
+/// A sparse accumulator over particle columns (one per worker thread).
+struct Accumulator<T> {
+    slot: Vec<u32>,
+    entries: Vec<(u32, T)>,
+}
+
+impl<T: Copy + Default> Accumulator<T> {
+    fn new(n: usize) -> Self {
+        Accumulator { slot: vec![u32::MAX; n], entries: Vec::new() }
+    }
+
+    fn at(&mut self, m: usize) -> &mut T {
+        if self.slot[m] == u32::MAX {
+            self.slot[m] = self.entries.len() as u32;
+            self.entries.push((m as u32, T::default()));
+        }
+        &mut self.entries[self.slot[m] as usize].1
+    }
+
+    fn take(&mut self) -> Row<T> {
+        for &(m, _) in &self.entries {
+            self.slot[m as usize] = u32::MAX;
+        }
+        let mut row = std::mem::take(&mut self.entries);
+        row.sort_unstable_by_key(|e| e.0);
+        row
+    }
+}
+
+/// Where a solid neighbour point's displacement comes from: its particle and the sign of
+/// each component for the velocity (stress) and the position (hourglass) of the point.
+fn point_source(ghosts: &[Ghost], n: usize, j: usize) -> (usize, [f64; 2], [f64; 2]) {
+    if j < n {
+        return (j, [1.0; 2], [1.0; 2]);
+    }
+    let g = &ghosts[j - n];
+    let mut reflect = [1.0; 2];
+    for (axis, _) in g.mirrors.iter().flatten() {
+        reflect[*axis] = -reflect[*axis];
+    }
+    (g.source.expect("a solid ghost mirrors a particle"), g.velocity_sign, reflect)
+}
+
+impl StiffnessInput<'_> {
+    fn particles(&self) -> usize {
+        self.phase.len()
+    }
+
+    fn solid(&self, i: usize) -> bool {
+        self.phase[i] == Phase::Solid
+    }
+
+    /// The solid pairs of i that the gradient and the force pass use: (pair index, point j).
+    fn solid_pairs(&self, i: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let start = self.neighbours.offsets[i];
+        self.neighbours.of(i).iter().enumerate().filter_map(move |(k, &j)| {
+            let (j, pair) = (j as usize, start + k);
+            let usable = self.pair_kernel[pair].1 != 0.0 && self.pair_crack[pair] == 0 && self.point_states[j].solid;
+            usable.then_some((pair, j))
+        })
+    }
+
+    /// ∇u_i as Σ_m c_m[a][b] u_m[a] for the velocity (stress) and position (hourglass) images.
+    fn gradient_rows(&self, i: usize, acc: &mut Accumulator<(Block, Block)>) -> (Row<Block>, Row<Block>) {
+        let li = self.correction[i];
+        for (pair, j) in self.solid_pairs(i) {
+            let a = apply(&li, self.pair_kernel[pair].0);
+            let vol = self.point_states[j].volume;
+            let (m, sv, sx) = point_source(self.ghosts, self.particles(), j);
+            let (cv, cx) = acc.at(m);
+            for r in 0..2 {
+                for b in 0..2 {
+                    cv[r][b] += vol * sv[r] * a[b];
+                    cx[r][b] += vol * sx[r] * a[b];
+                }
+            }
+            let (cv, cx) = acc.at(i);
+            for r in 0..2 {
+                for b in 0..2 {
+                    cv[r][b] -= vol * a[b];
+                    cx[r][b] -= vol * a[b];
+                }
+            }
+        }
+        let both = acc.take();
+        (both.iter().map(|&(m, (v, _))| (m, v)).collect(), both.into_iter().map(|(m, (_, x))| (m, x)).collect())
+    }
+
+    /// δσ_i = D_i : sym ∇u_i as (xx, yy, xy) rows, `stress[s][c]` the coefficient of u_m[c].
+    fn stress_row(&self, i: usize, gradient: &Row<Block>) -> Row<[[f64; 2]; 3]> {
+        let (g, k) = (self.shear_modulus[i], self.bulk_tangent[i]);
+        let (normal, lateral) = (k + 4.0 / 3.0 * g, k - 2.0 / 3.0 * g);
+        gradient
+            .iter()
+            .map(|&(m, c)| {
+                (
+                    m,
+                    [
+                        [normal * c[0][0], lateral * c[1][1]],
+                        [lateral * c[0][0], normal * c[1][1]],
+                        [g * c[0][1], g * c[1][0]],
+                    ],
+                )
+            })
+            .collect()
+    }
+
+    /// Hourglass direct force and stress of i as rows: `direct[a]` and `stress[a][b]` are the
+    /// coefficients of u_m[a] (the mismatch e_ij[a] involves only component a).
+    fn hourglass_rows(
+        &self,
+        i: usize,
+        position_gradient: &[Row<Block>],
+        acc: &mut Accumulator<([f64; 2], Block)>,
+    ) -> (Row<[f64; 2]>, Row<Block>) {
+        let alpha = self.hourglass;
+        let n = self.particles();
+        let vol_i = self.point_states[i].volume;
+        let scale = -alpha / (2.0 * vol_i);
+        let start = self.neighbours.offsets[i];
+        for (k, &j) in self.neighbours.of(i).iter().enumerate() {
+            let (j, pair) = (j as usize, start + k);
+            let w = self.pair_kernel[pair].1;
+            if j >= n || w == 0.0 || self.pair_crack[pair] != 0 || !self.solid(j) {
+                continue;
+            }
+            let kp = self.kernel_points;
+            let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
+            let sm = self.shear_modulus;
+            let c = pair_coefficient(sm[i], sm[j], vol_i, self.point_states[j].volume, w, r);
+            // e_ij[a] = u_j[a] − u_i[a] − ½ Σ_b (∇u_i + ∇u_j)[a][b] r_b
+            let mut add = |m: usize, e: [f64; 2]| {
+                let (direct, stress) = acc.at(m);
+                for a in 0..2 {
+                    direct[a] += alpha * c * e[a];
+                    for b in 0..2 {
+                        stress[a][b] += scale * c * e[a] * r[b];
+                    }
+                }
+            };
+            add(j, [1.0, 1.0]);
+            add(i, [-1.0, -1.0]);
+            for &(m, g) in position_gradient[i].iter().chain(&position_gradient[j]) {
+                let e = [-0.5 * (g[0][0] * r[0] + g[0][1] * r[1]), -0.5 * (g[1][0] * r[0] + g[1][1] * r[1])];
+                add(m as usize, e);
+            }
+        }
+        let both = acc.take();
+        (both.iter().map(|&(m, (d, _))| (m, d)).collect(), both.into_iter().map(|(m, (_, s))| (m, s)).collect())
+    }
+
+    /// The traction ghosts among i's carriers whose stress follows a solid source:
+    /// (source, weight over the total carrier weight, component 0 = xx or 1 = yy), and the
+    /// total carrier weight.
+    fn own_carrier_row(&self, i: usize) -> (LoadRow, f64) {
+        let n = self.particles();
+        let mut row = Vec::new();
+        let mut weight = 0.0;
+        let start = self.neighbours.offsets[i];
+        for (k, &j) in self.neighbours.of(i).iter().enumerate() {
+            let (j, pair) = (j as usize, start + k);
+            let w = self.pair_kernel[pair].1;
+            let crack = self.pair_crack[pair];
+            if w == 0.0 || (crack == 0 && self.point_states[j].solid) {
+                continue;
+            }
+            weight += w;
+            if crack != 0 || j < n {
+                continue;
+            }
+            let g = &self.ghosts[j - n];
+            if let (GhostKind::Traction { normal_x, .. }, Some(s)) = (g.kind, g.source)
+                && self.solid(s)
+            {
+                row.push((s as u32, w, if normal_x { 1 } else { 0 }));
+            }
+        }
+        row.iter_mut().for_each(|e| e.1 /= weight);
+        (row, weight)
+    }
+}
+
+/// Assembles K = −∂f/∂u at the current state (see the module docs).
+pub fn assemble(input: &StiffnessInput) -> Stiffness {
+    let n = input.particles();
+    let ghosts = input.ghosts;
+    let (velocity_gradient, position_gradient): (Vec<Row<Block>>, Vec<Row<Block>>) = (0..n)
+        .into_par_iter()
+        .map_init(
+            || Accumulator::new(n),
+            |acc, i| if input.solid(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
+        )
+        .unzip();
+    let stress: Vec<Row<[[f64; 2]; 3]>> =
+        (0..n).into_par_iter().map(|i| input.stress_row(i, &velocity_gradient[i])).collect();
+    let hourglass: Vec<(Row<[f64; 2]>, Row<Block>)> = if input.hourglass > 0.0 {
+        (0..n)
+            .into_par_iter()
+            .map_init(
+                || Accumulator::new(n),
+                |acc, i| {
+                    if input.solid(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() }
+                },
+            )
+            .collect()
+    } else {
+        vec![Default::default(); n]
+    };
+    let own: Vec<(LoadRow, f64)> = (0..n)
+        .into_par_iter()
+        .map(|i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() })
+        .collect();
+    // second row: particles without carriers take their carrier-loaded neighbours' mean
+    let load: Vec<LoadRow> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if !input.solid(i) || own[i].1 > 0.0 {
+                return own[i].0.clone();
+            }
+            let start = input.neighbours.offsets[i];
+            let (mut row, mut total) = (Vec::new(), 0.0);
+            for (k, &j) in input.neighbours.of(i).iter().enumerate() {
+                let j = j as usize;
+                if j >= n || own[j].1 <= 0.0 || !input.solid(j) {
+                    continue;
+                }
+                let w = input.pair_kernel[start + k].1;
+                total += w;
+                row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
+            }
+            row.iter_mut().for_each(|e| e.1 /= total);
+            row
+        })
+        .collect();
+    let rows: Vec<Row<Block>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || Accumulator::<Block>::new(n),
+            |acc, i| {
+                if !input.solid(i) {
+                    return Vec::new();
+                }
+                let li = input.correction[i];
+                let vol_i = input.point_states[i].volume;
+                // ∂f_i/∂u_m, negated at the end
+                let add_stress = |acc: &mut Accumulator<Block>, row: &Row<[[f64; 2]; 3]>, v: [f64; 2], shear: f64| {
+                    for &(m, s) in row {
+                        let d = acc.at(m as usize);
+                        for c in 0..2 {
+                            d[0][c] += s[0][c] * v[0] + shear * s[2][c] * v[1];
+                            d[1][c] += shear * s[2][c] * v[0] + s[1][c] * v[1];
+                        }
+                    }
+                };
+                let add_hourglass =
+                    |acc: &mut Accumulator<Block>, row: &Row<Block>, v: [f64; 2], map: [[f64; 2]; 2]| {
+                        for &(m, h) in row {
+                            let d = acc.at(m as usize);
+                            for a in 0..2 {
+                                d[a][a] += map[a][0] * h[a][0] * v[0] + map[a][1] * h[a][1] * v[1];
+                            }
+                        }
+                    };
+                let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
+                for (pair, j) in input.solid_pairs(i) {
+                    let g = input.pair_kernel[pair].0;
+                    let lj = point_correction(input.correction, ghosts, j);
+                    let vv = vol_i * input.point_states[j].volume;
+                    let (a, b) = (apply(&li, g), apply(&lj, g));
+                    for k in 0..2 {
+                        own_sum[k] += vv * a[k];
+                        deficiency[k] += vv * (a[k] + b[k]);
+                    }
+                    let vb = [vv * b[0], vv * b[1]];
+                    let (source, velocity_sign, _) = point_source(ghosts, n, j);
+                    let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
+                    add_stress(acc, &stress[source], vb, shear);
+                    if input.hourglass > 0.0 {
+                        let mut map = [[1.0; 2]; 2];
+                        if j >= n {
+                            let (_, _, reflect) = point_source(ghosts, n, j);
+                            map = [0, 1].map(|a| [0, 1].map(|b| velocity_sign[a] * reflect[b]));
+                        }
+                        add_hourglass(acc, &hourglass[source].1, vb, map);
+                    }
+                }
+                add_stress(acc, &stress[i], own_sum, 1.0);
+                if input.hourglass > 0.0 {
+                    add_hourglass(acc, &hourglass[i].1, own_sum, [[1.0; 2]; 2]);
+                    for &(m, d) in &hourglass[i].0 {
+                        let block = acc.at(m as usize);
+                        block[0][0] += d[0];
+                        block[1][1] += d[1];
+                    }
+                }
+                // carrier load f_i −= σ̃_i · d_i, σ̃_i moving with the traction ghosts' sources
+                for &(s, weight, comp) in &load[i] {
+                    let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
+                    for &(m, st) in &stress[s as usize] {
+                        let d = acc.at(m as usize);
+                        for c in 0..2 {
+                            d[0][c] -= weight * st[comp][c] * direction[0];
+                            d[1][c] -= weight * st[comp][c] * direction[1];
+                        }
+                    }
+                }
+                let mut row = acc.take();
+                for (_, b) in row.iter_mut() {
+                    *b = b.map(|r| r.map(|v| -v));
+                }
+                row
+            },
+        )
+        .collect();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let (mut columns, mut blocks) = (Vec::new(), Vec::new());
+    for row in rows {
+        for (m, b) in row {
+            columns.push(m);
+            blocks.push(b);
+        }
+        offsets.push(columns.len());
+    }
+    Stiffness { offsets, columns, blocks }
+}

@@ -1,0 +1,107 @@
+//! The direct solve against dynamic relaxation (issue 10): on every built-in elastic case the
+//! equilibrium of `solver.method = "direct"` and of relaxation at a tight tolerance (1e-7) agree
+//! in stress to 1e-4 relative L2; the direct solve reaches round-off in a few iterations.
+
+use iksph::config::{Scene, builtin};
+use iksph::model::Model;
+use iksph::protocol::{self, Silent};
+use iksph::sph::Simulation;
+use iksph::sph::particles::Phase;
+
+fn run(name: &str, overrides: &[&str]) -> Simulation {
+    let text = builtin::scene_text(name).expect("built-in scene");
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(text, &overrides).expect("valid scene");
+    let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+    let stages = protocol::run(&mut sim, &mut Silent).into_result().expect("converges");
+    for s in &stages {
+        if s.method == "direct" && s.direct.is_some() {
+            // round-off in a few Newton iterations (measured: 3 on every case)
+            assert!(
+                s.residual < 1e-9 && s.steps <= 6,
+                "{name} {}: {} iterations to {:.2e}",
+                s.name,
+                s.steps,
+                s.residual
+            );
+        }
+        println!(
+            "  {name} {}: {} {} steps, residual {:.2e}, {:.2} s",
+            s.name, s.method, s.steps, s.residual, s.wall_time_s
+        );
+    }
+    sim
+}
+
+/// Relative L2 difference of the in-plane stress over the solids.
+fn stress_difference(a: &Simulation, b: &Simulation) -> f64 {
+    let (pa, pb) = (&a.model.particles, &b.model.particles);
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in (0..pa.len()).filter(|&i| pa.phase[i] == Phase::Solid) {
+        let (s, t) = (pa.stress[i], pb.stress[i]);
+        num += (s.xx - t.xx).powi(2) + (s.yy - t.yy).powi(2) + 2.0 * (s.xy - t.xy).powi(2);
+        den += t.xx.powi(2) + t.yy.powi(2) + 2.0 * t.xy.powi(2);
+    }
+    (num / den).sqrt()
+}
+
+#[test]
+fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
+    let cases: [(&str, &[&str]); 5] = [
+        ("patch-test", &["domain.dx = 0.1"]),
+        ("kirsch", &["domain.dx = 0.2"]),
+        ("lined-circular", &["domain.dx = 0.2"]),
+        ("crack-block", &["domain.dx = 0.02"]),
+        ("lined-tunnel", &["domain.width = 30.0", "domain.height = 30.0", "domain.dx = 0.5"]),
+    ];
+    for (name, overrides) in cases {
+        let direct = run(name, overrides);
+        let tight = [overrides, &["solver.method = \"relaxation\"", "solver.tolerance = 1e-7"]].concat();
+        let relaxed = run(name, &tight);
+        let d = stress_difference(&direct, &relaxed);
+        println!("{name}: direct vs relaxation (1e-7) stress relative L2 {d:.3e}");
+        // measured 2.3e-7 (crack block) to 8.4e-7 (kirsch): the relaxation's own tolerance
+        assert!(d < 1e-4, "{name}: {d:.3e}");
+    }
+}
+
+#[test]
+fn a_body_that_nothing_holds_is_reported_with_its_particles() {
+    // the patch test held by rollers, with a disc cut free by a void moat wider than the kernel
+    let regions = "regions=[{name=\"block\",material=\"block\"},\
+        {name=\"moat\",shape={shape=\"annulus\",centre=[0.0,0.0],inner_radius=0.12,outer_radius=0.3}},\
+        {name=\"island\",material=\"block\",shape={shape=\"circle\",centre=[0.0,0.0],radius=0.12}}]";
+    let overrides: Vec<String> =
+        [regions, "boundary.left={type=\"roller\"}", "boundary.bottom={type=\"roller\"}"].map(String::from).to_vec();
+    let scene = Scene::from_toml(builtin::scene_text("patch-test").unwrap(), &overrides).expect("valid scene");
+    let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+    let island: Vec<usize> = (0..sim.model.particles.len())
+        .filter(|&i| {
+            sim.model.particles.phase[i] == Phase::Solid
+                && sim.model.particles.reference[i][0].hypot(sim.model.particles.reference[i][1]) < 0.12
+        })
+        .collect();
+    let outcome = protocol::run(&mut sim, &mut Silent);
+    match outcome.error {
+        Some(iksph::sph::SolverError::Singular { stage, particles, count, centroid, .. }) => {
+            assert_eq!(stage, "load");
+            assert_eq!(count, island.len());
+            assert!(particles.iter().all(|i| island.contains(i)));
+            assert!(centroid[0].abs() < 1e-9 && centroid[1].abs() < 1e-9, "{centroid:?}");
+        }
+        other => panic!("expected a singular stiffness, got {other:?}"),
+    }
+    assert!(sim.model.particles.stress.iter().all(|s| s.is_finite()), "never a NaN field");
+}
+
+#[test]
+fn the_direct_solve_gives_the_same_numbers_on_one_and_two_threads() {
+    let overrides = ["domain.width = 30.0", "domain.height = 30.0", "domain.dx = 0.5"];
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run("lined-tunnel", &overrides))
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.model.particles.stress, two.model.particles.stress);
+    assert_eq!(one.model.particles.position, two.model.particles.position);
+}

@@ -1,0 +1,108 @@
+//! The assembled stiffness K = −∂f/∂u of the SPH force operator (issue 10): symmetric, zero on
+//! rigid motions of a model without supports, and equal to the force operator's directional
+//! derivative, on every built-in elastic case at coarse resolution and after topology changes.
+
+use iksph::config::{Scene, builtin};
+use iksph::model::Model;
+use iksph::sph::Simulation;
+use iksph::sph::particles::Phase;
+
+/// The simulation of a built-in scene at the start of its first stage, then with stage k's
+/// topology (births and deaths, unrelaxed).
+fn at_stage(name: &str, overrides: &[&str], stage: usize) -> Simulation {
+    let text = builtin::scene_text(name).expect("built-in scene");
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(text, &overrides).expect("valid scene");
+    let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+    let stages = sim.model.stages.clone();
+    sim.model.apply_stage(&stages[0]);
+    for s in &stages[1..=stage] {
+        sim.change_topology(|m| m.apply_stage(s));
+    }
+    sim.start_stage();
+    sim
+}
+
+/// A deterministic pseudo-random displacement of amplitude `amp` on the solids.
+fn random_displacement(sim: &Simulation, amp: f64, seed: u64) -> Vec<[f64; 2]> {
+    let p = &sim.model.particles;
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    (0..p.len()).map(|i| if p.phase[i] == Phase::Solid { [amp * next(), amp * next()] } else { [0.0; 2] }).collect()
+}
+
+fn norm(v: &[[f64; 2]]) -> f64 {
+    v.iter().map(|a| a[0] * a[0] + a[1] * a[1]).sum::<f64>().sqrt()
+}
+
+/// (scene, overrides, stage, whether an edge has traction ghosts). Traction ghosts copy the
+/// tangential stress of their source into the carrier load, a one-way coupling: K is then not
+/// symmetric (measured max |K − Kᵀ| / max |K| = 8.3e-2 at the corners) and is factorised by LU.
+const CASES: [(&str, &[&str], usize, bool); 6] = [
+    ("patch-test", &["domain.dx = 0.1"], 0, true),
+    ("kirsch", &["domain.dx = 0.4"], 0, false),
+    ("lined-circular", &["domain.dx = 0.2"], 0, false),
+    ("crack-block", &["domain.dx = 0.02"], 0, true),
+    ("lined-tunnel", &["domain.dx = 0.5"], 1, true),
+    ("lined-tunnel", &["domain.dx = 0.5"], 2, true),
+];
+
+#[test]
+fn stiffness_is_the_directional_derivative_of_the_force() {
+    // measured ‖f(0) − f(u) − K u‖ / ‖K u‖ = 1.5e-8 – 2.6e-8 at |u| = 1e-7 dx (the EOS's
+    // curvature); the issue asks for 1e-6
+    for (name, overrides, stage, _) in CASES {
+        let mut sim = at_stage(name, overrides, stage);
+        let k = sim.stiffness();
+        let f0 = sim.force.clone();
+        let u = random_displacement(&sim, 1e-7 * sim.model.lattice.dx, 7);
+        let ku = k.apply(&u);
+        sim.apply_displacement(&u).expect("finite");
+        let df: Vec<[f64; 2]> =
+            f0.iter().zip(&sim.force).zip(&ku).map(|((a, b), c)| [a[0] - b[0] - c[0], a[1] - b[1] - c[1]]).collect();
+        let rel = norm(&df) / norm(&ku);
+        println!("{name} stage {stage}: ‖f(0) − f(u) − K u‖/‖K u‖ = {rel:.3e}");
+        assert!(rel < 1e-6, "{name} stage {stage}: {rel:.3e}");
+    }
+}
+
+#[test]
+fn stiffness_is_symmetric_without_traction_edges() {
+    // measured 1.7e-16 – 1.9e-16 (kirsch, lined-circular: exact and roller edges)
+    for (name, overrides, stage, traction) in CASES {
+        let a = at_stage(name, overrides, stage).stiffness().asymmetry();
+        println!("{name} stage {stage}: asymmetry {a:.3e}");
+        if traction {
+            assert!(a > 1e-6, "{name}: the traction ghosts' coupling is expected to show");
+        } else {
+            assert!(a < 1e-12, "{name} stage {stage}: asymmetry {a:.3e}");
+        }
+    }
+}
+
+#[test]
+fn rigid_motions_cost_nothing_on_a_model_without_supports() {
+    // the crack block has traction edges only: translations and the rotation about any point
+    // (in the kernel configuration) leave every force unchanged
+    let sim = at_stage("crack-block", &["domain.dx = 0.02"], 0);
+    assert!(!sim.model.boundary.restrains_rigid_motion());
+    let k = sim.stiffness();
+    let x = sim.kernel_configuration();
+    let p = &sim.model.particles;
+    let solid = |i: usize| p.phase[i] == Phase::Solid;
+    let scale = (0..p.len()).filter_map(|i| k.block(i, i)).map(|b| b[0][0].abs()).fold(0.0, f64::max);
+    let modes: [Box<dyn Fn(usize) -> [f64; 2]>; 3] =
+        [Box::new(|_| [1.0, 0.0]), Box::new(|_| [0.0, 1.0]), Box::new(|i| [-(x[i][1] - 0.1), x[i][0] + 0.3])];
+    for (k_mode, mode) in modes.iter().enumerate() {
+        let u: Vec<[f64; 2]> = (0..p.len()).map(|i| if solid(i) { mode(i) } else { [0.0; 2] }).collect();
+        let rel = norm(&k.apply(&u)) / (scale * norm(&u));
+        println!("rigid mode {k_mode}: ‖K φ‖ / (max K_ii ‖φ‖) = {rel:.3e}");
+        assert!(rel < 1e-12, "mode {k_mode}: {rel:.3e}");
+    }
+    // and a stretch does cost something
+    let u: Vec<[f64; 2]> = (0..p.len()).map(|i| if solid(i) { [x[i][0], 0.0] } else { [0.0; 2] }).collect();
+    assert!(norm(&k.apply(&u)) > 1e-3 * scale * norm(&u));
+}
