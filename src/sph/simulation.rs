@@ -600,6 +600,15 @@ impl Simulation {
     /// The tangent stiffness K = −∂f/∂u of the force operator at the current state (small-strain
     /// kinematics; see [`super::stiffness`]).
     pub fn stiffness(&self) -> Stiffness {
+        self.stiffness_with(false)
+    }
+
+    /// K without the neighbours' hourglass stress: a two-radius stencil for preconditioning.
+    pub fn compact_stiffness(&self) -> Stiffness {
+        self.stiffness_with(true)
+    }
+
+    fn stiffness_with(&self, compact: bool) -> Stiffness {
         let p = &self.model.particles;
         let bulk_tangent: Vec<f64> = (0..p.len())
             .map(|i| {
@@ -624,6 +633,7 @@ impl Simulation {
             point_states: &self.point_states,
             correction: &self.correction,
             hourglass: self.model.scene.solver.hourglass,
+            compact,
         })
     }
 

@@ -128,6 +128,10 @@ pub struct StiffnessInput<'a> {
     pub correction: &'a [Mat2],
     /// Hourglass control α (off when ≤ 0).
     pub hourglass: f64,
+    /// Leave out the neighbours' hourglass stress (V_i V_j H_j L_j ∇W_ij), the only term that
+    /// reaches three kernel radii: a matrix of two-radius stencil, less than half the
+    /// non-zeros of K, for preconditioning.
+    pub compact: bool,
 }
 
 /// A sparse row: (column particle, coefficient) sorted by column.
@@ -414,7 +418,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                     let (source, velocity_sign, _) = point_source(ghosts, n, j);
                     let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
                     add_stress(acc, &stress[source], vb, shear);
-                    if input.hourglass > 0.0 {
+                    if input.hourglass > 0.0 && !input.compact {
                         let mut map = [[1.0; 2]; 2];
                         if j >= n {
                             let (_, _, reflect) = point_source(ghosts, n, j);
