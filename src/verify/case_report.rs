@@ -263,7 +263,10 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
         ("kernel, κ = h/dx", format!("{}, {}", m.kernel, m.kappa)),
         ("kernel-gradient correction", format!("{}", m.correction)),
         ("CFL, tolerance", format!("{}, {:e}", m.cfl, m.tolerance)),
-        ("SPH steps, wall time", format!("{}, {:.1} s on {} threads", m.steps, m.sph_wall_s, m.threads)),
+        (
+            "SPH steps (relaxation) or Newton iterations (direct), wall time",
+            format!("{}, {:.1} s on {} threads", m.steps, m.sph_wall_s, m.threads),
+        ),
         ("FEM cells, dofs, wall time", format!("{fem_cells}, {fem_dofs}, {:.1} s", m.fem_wall_s)),
         ("MLS radius", format!("{:.4} m (2.5 dx; 3.5 dx where too few particles see the probe)", m.mls_radius)),
     ] {
