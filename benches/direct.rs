@@ -45,7 +45,7 @@ fn main() {
         "{:>6} {:>9} {:>9} {:>11} {:>10} {:>10} {:>10} {:>9}",
         "dx", "particles", "unknowns", "non-zeros", "assembly", "factor", "solve", "peak MiB"
     );
-    for dx in [0.6, 0.42, 0.3] {
+    for dx in [0.6, 0.4, 0.3] {
         let (stages, wall, _, n) = run(&[format!("domain.dx={dx}")]);
         let d: Vec<_> = stages.iter().filter_map(|s| s.direct.clone()).collect();
         let sum = |f: &dyn Fn(&iksph::protocol::direct::DirectReport) -> f64| d.iter().map(f).sum::<f64>();

@@ -6,7 +6,8 @@
 //!   particles), rollers left and bottom, the in-situ stress σ_v = σ_h = −12.3 MPa
 //!   (490 m depth) as tractions on top and right and as the initial state.
 //!   Criterion's throughput is in particles, so `elem/s` is particle-steps per second.
-//! - `relaxation/kirsch 12 m dx 0.1/{1,2} threads`: a whole quasi-static run to the
+//! - `relaxation/kirsch 12 m dx 0.1/{1,2} threads`: a whole quasi-static run by dynamic
+//!   relaxation (`solver.method = "relaxation"`; `benches/direct.rs` times the direct solve) to the
 //!   default tolerance of the `kirsch` case in a 12 m model at dx = 0.1 (14 400
 //!   particles, the hole's among them as voids), timed once per thread count
 //!   outside criterion (one run takes tens of seconds; criterion wants ≥ 10);
@@ -53,6 +54,8 @@ name = "kirsch-12"
 width = 12.0
 height = 12.0
 dx = 0.1
+[solver]
+method = "relaxation"
 [case]
 kind = "kirsch"
 radius = 3.05

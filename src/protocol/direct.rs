@@ -45,13 +45,16 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 /// The factorisation label of GMRES on K preconditioned by the Cholesky factor of the compact
 /// stiffness's symmetric part.
 pub const PRECONDITIONED: &str = "gmres on K, cholesky of the compact symmetric part";
+/// The same with the Cholesky factor of the energy Hessian, K without the carrier coupling
+/// (where the compact one is not positive definite).
+pub const SYMMETRIC_PART: &str = "gmres on K, cholesky of the energy hessian";
 /// ‖K φ‖ / (max K_ii ‖φ‖) below which a rigid mode φ of a body is free.
 const FREE_MODE: f64 = 1e-8;
 
 /// What one direct solve did (in `summary.json` with each stage).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DirectReport {
-    /// "cholesky" (of K), [`PRECONDITIONED`] or "lu" (of K).
+    /// "cholesky" (of K), [`PRECONDITIONED`], [`SYMMETRIC_PART`] or "lu" (of K).
     pub factorization: &'static str,
     /// Unknowns (two per solid particle, less the pinned ones).
     pub unknowns: usize,
@@ -257,11 +260,21 @@ impl Factorised {
         // the neighbours' hourglass stress: less than half the non-zeros and a much smaller
         // factor), with GMRES on K doing the rest; LU of K only where that part is not positive
         // definite.
-        let compact = sim.model.scene.solver.hourglass > 0.0;
-        let exact = asymmetry <= SYMMETRY_TOLERANCE && !compact;
-        let preconditioner = if compact { sim.compact_stiffness() } else { stiffness.clone() };
-        let (factor, factorization) = match Self::cholesky(&preconditioner, &unknown, unknowns, exact) {
-            Ok(llt) => (Factor::Cholesky(llt), if exact { "cholesky" } else { PRECONDITIONED }),
+        let exact = asymmetry <= SYMMETRY_TOLERANCE && sim.model.scene.solver.hourglass <= 0.0;
+        // where the compact part is not positive definite (the crack block's), the symmetric
+        // energy Hessian (K without the carrier coupling) of the full stencil
+        let factored = if exact {
+            Self::cholesky(&stiffness, &unknown, unknowns, true).map(|llt| (llt, "cholesky"))
+        } else {
+            Self::cholesky(&sim.preconditioner_stiffness(true), &unknown, unknowns, false)
+                .map(|llt| (llt, PRECONDITIONED))
+                .or_else(|_| {
+                    Self::cholesky(&sim.preconditioner_stiffness(false), &unknown, unknowns, true)
+                        .map(|llt| (llt, SYMMETRIC_PART))
+                })
+        };
+        let (factor, factorization) = match factored {
+            Ok((llt, label)) => (Factor::Cholesky(llt), label),
             Err(e) if exact => {
                 let what =
                     format!("K is not positive definite ({e:?}): a mechanism the hourglass control does not hold");
@@ -359,7 +372,7 @@ impl Factorised {
 
     /// Whether the factor is of K itself (else of its symmetric part).
     fn symmetric(&self) -> bool {
-        self.report.factorization != PRECONDITIONED
+        self.report.factorization == "cholesky" || self.report.factorization == "lu"
     }
 
     /// Per-particle vector → unknowns.

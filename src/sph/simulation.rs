@@ -600,15 +600,17 @@ impl Simulation {
     /// The tangent stiffness K = −∂f/∂u of the force operator at the current state (small-strain
     /// kinematics; see [`super::stiffness`]).
     pub fn stiffness(&self) -> Stiffness {
-        self.stiffness_with(false)
+        self.stiffness_with(false, true)
     }
 
-    /// K without the neighbours' hourglass stress: a two-radius stencil for preconditioning.
-    pub fn compact_stiffness(&self) -> Stiffness {
-        self.stiffness_with(true)
+    /// K for preconditioning: without the carrier load's coupling to the traction ghosts (the
+    /// unsymmetric term) and, when `compact`, without the neighbours' hourglass stress (a
+    /// two-radius stencil).
+    pub fn preconditioner_stiffness(&self, compact: bool) -> Stiffness {
+        self.stiffness_with(compact, false)
     }
 
-    fn stiffness_with(&self, compact: bool) -> Stiffness {
+    fn stiffness_with(&self, compact: bool, carrier_coupling: bool) -> Stiffness {
         let p = &self.model.particles;
         let bulk_tangent: Vec<f64> = (0..p.len())
             .map(|i| {
@@ -634,6 +636,7 @@ impl Simulation {
             correction: &self.correction,
             hourglass: self.model.scene.solver.hourglass,
             compact,
+            carrier_coupling,
         })
     }
 

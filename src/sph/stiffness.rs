@@ -132,6 +132,10 @@ pub struct StiffnessInput<'a> {
     /// reaches three kernel radii: a matrix of two-radius stencil, less than half the
     /// non-zeros of K, for preconditioning.
     pub compact: bool,
+    /// Include the carrier load's dependence on the traction ghosts' source stress (the one
+    /// term that makes K unsymmetric); without it, and without `compact`, K is the Hessian of
+    /// the elastic and hourglass energy: symmetric, positive semi-definite.
+    pub carrier_coupling: bool,
 }
 
 /// A sparse row: (column particle, coefficient) sorted by column.
@@ -437,7 +441,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                     }
                 }
                 // carrier load f_i −= σ̃_i · d_i, σ̃_i moving with the traction ghosts' sources
-                for &(s, weight, comp) in &load[i] {
+                for &(s, weight, comp) in load[i].iter().filter(|_| input.carrier_coupling) {
                     let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
                     for &(m, st) in &stress[s as usize] {
                         let d = acc.at(m as usize);
