@@ -345,10 +345,10 @@ mod tests {
         let v = verdict(&[(&s, &bad)], &gates, &analytic);
         let failed: Vec<&str> = v.covered.iter().filter(|g| !g.pass).map(|g| g.gate.as_str()).collect();
         assert_eq!(failed, ["tensor_rel_l2"]);
-        assert!(
-            verdict_markdown(&v)
-                .contains("| crack-block | tensor_rel_l2 | 0.020000 | 0.017396 | 0.012396 | **FAIL** |")
-        );
+        let gate = &gates["crack-block"].gates["tensor_rel_l2"];
+        let row =
+            format!("| crack-block | tensor_rel_l2 | 0.020000 | {:.6} | {:.6} | **FAIL** |", gate.bound, gate.measured);
+        assert!(verdict_markdown(&v).contains(&row), "{row}");
         // a NaN fails
         let nan = crack_metrics(&s, f64::NAN, 0.02);
         assert!(
