@@ -486,14 +486,7 @@ impl Fracturing {
                 summaries.push(round);
                 through = self.settle(sim, relaxer, stage_index, &label(event), observer, summaries)?;
             }
-            self.result.curve.push((event, self.result.failures.len()));
-            if through {
-                self.result.failure_pressure = Some(event);
-                self.result.stopped_by = "the lining failed through".into();
-                return Ok(());
-            }
-            if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
-                self.result.stopped_by = format!("fracture.max_failed = {} particles failed", spec.max_failed);
+            if self.settled_at(event, through, spec.max_failed) {
                 return Ok(());
             }
             p = event;
@@ -524,18 +517,26 @@ impl Fracturing {
             let label = format!("{name} p = {:.3} MPa", self.pressure / 1e6);
             summaries.push(relaxer.relax(sim, stage_index, &label, Relaxation::LoadCase, observer)?);
             let through = self.settle(sim, relaxer, stage_index, &label, observer, summaries)?;
-            self.result.curve.push((self.pressure, self.result.failures.len()));
-            if through {
-                self.result.failure_pressure = Some(self.pressure);
-                self.result.stopped_by = "the lining failed through".into();
-                return Ok(());
-            }
-            if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
-                self.result.stopped_by = format!("fracture.max_failed = {} particles failed", spec.max_failed);
+            if self.settled_at(self.pressure, through, spec.max_failed) {
                 return Ok(());
             }
             k += 1;
         }
+    }
+
+    /// Records the settled state at pressure p on the curve; true (with the reason) when the
+    /// pressurization stops there: the lining failed `through`, or `max_failed` particles failed.
+    fn settled_at(&mut self, p: f64, through: bool, max_failed: usize) -> bool {
+        self.result.curve.push((p, self.result.failures.len()));
+        if through {
+            self.result.failure_pressure = Some(p);
+            self.result.stopped_by = "the lining failed through".into();
+        } else if max_failed > 0 && self.result.failures.len() >= max_failed {
+            self.result.stopped_by = format!("fracture.max_failed = {max_failed} particles failed");
+        } else {
+            return false;
+        }
+        true
     }
 
     /// Records that the lining failed through in a stage before pressurization.
