@@ -154,6 +154,71 @@ pub struct Domain {
     pub height: f64,
     /// Particle spacing dx (m); must divide W and H.
     pub dx: f64,
+    /// How the particles are laid out; the four keys below describe the fitted layout and are
+    /// ignored by the lattice (so `domain.layout = "lattice"` reproduces a lattice run of any
+    /// scene).
+    #[serde(default, skip_serializing_if = "Layout::is_lattice")]
+    pub layout: Layout,
+    /// Fitted layout: layers of thickness dx beyond the outermost and the innermost outline.
+    #[serde(default = "default_fitted_layers", skip_serializing_if = "is_default_fitted_layers")]
+    pub fitted_layers: usize,
+    /// Fitted layout: layers across each gap between two outlines (the lining); 0 for the gap
+    /// over dx, rounded (at least one).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lining_layers: usize,
+    /// Fitted layout: particle spacing at the fitted outlines (m), growing by `growth` per layer
+    /// away from them up to dx; absent for dx (no grading).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub near_dx: Option<f64>,
+    /// Fitted layout: ratio of the thicknesses of successive graded layers.
+    #[serde(default = "default_growth", skip_serializing_if = "is_default_growth")]
+    pub growth: f64,
+}
+
+/// The particle layout (`domain.layout`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Layout {
+    /// The regular lattice of spacing dx (curved surfaces that are void from the start cut
+    /// their cells; outlines excavated by a stage are staircases).
+    #[default]
+    Lattice,
+    /// Particles in layers along the curved outlines of the regions, blending into the lattice
+    /// (`crate::model::layout`).
+    Fitted,
+}
+
+impl Layout {
+    fn is_lattice(&self) -> bool {
+        *self == Layout::Lattice
+    }
+}
+
+fn default_fitted_layers() -> usize {
+    4
+}
+
+fn is_default_fitted_layers(n: &usize) -> bool {
+    *n == default_fitted_layers()
+}
+
+fn default_growth() -> f64 {
+    1.25
+}
+
+fn is_default_growth(g: &f64) -> bool {
+    *g == default_growth()
+}
+
+impl Domain {
+    /// The spacing at the fitted outlines: `near_dx`, or dx without grading.
+    pub fn near_spacing(&self) -> f64 {
+        self.near_dx.unwrap_or(self.dx)
+    }
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A region of the lattice: solid of a material, or a void carrying a pressure.
@@ -537,6 +602,24 @@ impl Scene {
             if n < 4.0 || (n * d.dx - v).abs() > 1e-9 * v {
                 return Err(e(format!("domain.dx = {} must divide domain.{k} = {v} into at least 4 cells", d.dx)));
             }
+        }
+        if let Some(v) = d.near_dx
+            && !(v.is_finite() && v >= d.dx / 20.0 && v <= d.dx)
+        {
+            return Err(e(format!(
+                "domain.near_dx = {v} must lie between domain.dx / 20 = {} and domain.dx = {} (the far-field lattice spacing)",
+                d.dx / 20.0,
+                d.dx
+            )));
+        }
+        if !(d.growth > 1.0 && d.growth <= 2.0) {
+            return Err(e(format!("domain.growth = {} must be greater than 1 and at most 2", d.growth)));
+        }
+        if !(1..=20).contains(&d.fitted_layers) {
+            return Err(e(format!("domain.fitted_layers = {} must be between 1 and 20", d.fitted_layers)));
+        }
+        if d.lining_layers > 100 {
+            return Err(e(format!("domain.lining_layers = {} must be at most 100", d.lining_layers)));
         }
         if d.width / d.dx * d.height / d.dx > 2.0e7 {
             return Err(e(format!("domain.dx = {} gives more than 20 million particles", d.dx)));

@@ -140,6 +140,22 @@ impl HorseshoeGeometry {
         self.arcs().iter().map(|arc| arc.radius * arc.sweep).sum()
     }
 
+    /// The point at arc length `s` counter-clockwise from the crown top (periodic in the
+    /// perimeter): points at s and perimeter − s are mirror images about the section's axis.
+    pub fn point_at_length(&self, s: f64) -> [f64; 2] {
+        let arcs = self.arcs();
+        let mut t = (s + 0.5 * PI * self.crown_radius).rem_euclid(self.perimeter());
+        for arc in &arcs {
+            let length = arc.radius * arc.sweep;
+            if t <= length {
+                return arc.point_at(arc.start + t / arc.radius);
+            }
+            t -= length;
+        }
+        let last = arcs[3];
+        last.point_at(last.start + last.sweep)
+    }
+
     /// The four arcs, each counter-clockwise, in counter-clockwise order: crown, left wall, invert, right wall.
     fn arcs(&self) -> [Arc; 4] {
         let u =

@@ -4,7 +4,8 @@
 //! edge conditions.
 
 use super::heterogeneity::draw_properties;
-use crate::config::{RegionSpec, Scene, StageAction, StageSpec};
+use super::layout::{FittedLayers, LayoutPoint, fitted_points};
+use crate::config::{Layout, RegionSpec, Scene, StageAction, StageSpec};
 use crate::geometry::Shape;
 use crate::geometry::distance_to_segment;
 use crate::sph::boundary::{Lattice, build_ghosts};
@@ -83,6 +84,9 @@ pub enum BuildError {
         /// The kernel support radius (m).
         support: f64,
     },
+    /// The fitted layout cannot be laid (the message says why and which key to change).
+    #[error("domain.layout = \"fitted\": {0}")]
+    Layout(String),
     /// A stage action names a region that does not exist.
     #[error("stages[{stage}]: region = \"{region}\" is not a region")]
     UnknownStageRegion {
@@ -129,11 +133,38 @@ impl Model {
         let mut particles = Particles::default();
         let seed = scene.fracture.as_ref().map_or(1, |f| f.seed);
         let region_at = |x: [f64; 2]| regions.iter().rposition(|r| r.shape.as_ref().is_none_or(|s| s.contains(x)));
-        for j in 0..lattice.ny {
-            for i in 0..lattice.nx {
-                let centre = lattice.centre(i as i64, j as i64);
-                let cell =
-                    cut_cell(&regions, &region_at, centre, d.dx).ok_or(BuildError::NoRegion { point: centre })?;
+        let cell_particle = |centre: [f64; 2]| {
+            cut_cell(&regions, &region_at, centre, d.dx).ok_or(BuildError::NoRegion { point: centre })
+        };
+        let points = match d.layout {
+            Layout::Lattice => (0..lattice.ny)
+                .flat_map(|j| (0..lattice.nx).map(move |i| (i, j)))
+                .map(|(i, j)| {
+                    Ok(LayoutPoint {
+                        cell: Some(lattice.index(i, j)),
+                        ..cell_particle(lattice.centre(i as i64, j as i64))?
+                    })
+                })
+                .collect::<Result<Vec<_>, BuildError>>()?,
+            Layout::Fitted => {
+                let layers = FittedLayers {
+                    dx: d.dx,
+                    near: d.near_spacing(),
+                    growth: d.growth,
+                    band: d.fitted_layers,
+                    between: d.lining_layers,
+                };
+                fitted_points(&lattice, &regions, &layers, kernel, h, &region_at, cell_particle)?
+            }
+        };
+        let mut cell_particle = vec![None; lattice.nx * lattice.ny];
+        for (k, p) in points.iter().enumerate() {
+            if let Some(c) = p.cell {
+                cell_particle[c] = Some(k);
+            }
+        }
+        {
+            for cell in &points {
                 particles.push_void(cell.position, cell.region as u16, cell.volume);
                 let r = &regions[cell.region];
                 let k = particles.len() - 1;
@@ -175,7 +206,17 @@ impl Model {
         check_regions(scene, &regions, &particles, &stages, kernel.support() * h)?;
         let layers = (kernel.support() * h / d.dx).ceil() as usize;
         let exact_ref = exact.as_deref().map(|f| f as &dyn Fn([f64; 2]) -> Stress);
-        let ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref).map_err(BuildError::Boundary)?;
+        let mut ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref).map_err(BuildError::Boundary)?;
+        for g in &mut ghosts {
+            if let Some(cell) = g.source {
+                g.source = Some(cell_particle[cell].ok_or_else(|| {
+                    BuildError::Layout(format!(
+                        "the lattice cell at {:?} that an edge ghost mirrors is inside the fitted layers; enlarge the domain or lower domain.fitted_layers",
+                        lattice.centre((cell % lattice.nx) as i64, (cell / lattice.nx) as i64)
+                    ))
+                })?);
+            }
+        }
         let region_names: Vec<&str> = regions.iter().map(|r| r.name.as_str()).collect();
         for (k, s) in stages.iter().enumerate() {
             for a in &s.actions {
@@ -189,6 +230,7 @@ impl Model {
                 }
             }
         }
+        let smoothing = points.iter().map(|p| scene.solver.kappa * p.spacing).collect();
         let mut scene = scene.clone();
         scene.solver.kernel = kernel.name().to_string();
         Ok(Model {
@@ -203,6 +245,7 @@ impl Model {
             stages,
             initial_stress,
             kernel,
+            smoothing,
             smoothing_length: h,
             exact,
         })
@@ -252,13 +295,6 @@ fn check_regions(
     Ok(())
 }
 
-/// The particle of one lattice cell: its region, position and volume.
-struct CellParticle {
-    region: usize,
-    position: [f64; 2],
-    volume: f64,
-}
-
 /// Sub-samples per cell side for cells cut by a solid–void boundary.
 const CUT_SAMPLES: usize = 8;
 /// Smallest solid fraction of a cut cell that still makes a solid particle.
@@ -275,8 +311,8 @@ fn cut_cell(
     region_at: &dyn Fn([f64; 2]) -> Option<usize>,
     centre: [f64; 2],
     dx: f64,
-) -> Option<CellParticle> {
-    let full = CellParticle { region: region_at(centre)?, position: centre, volume: dx * dx };
+) -> Option<LayoutPoint> {
+    let full = LayoutPoint { region: region_at(centre)?, position: centre, volume: dx * dx, spacing: dx, cell: None };
     let near_void = regions
         .iter()
         .any(|r| r.material.is_none() && r.shape.as_ref().is_some_and(|s| s.signed_distance(centre).abs() < 0.75 * dx));
@@ -304,7 +340,7 @@ fn cut_cell(
     // a count ratio, never NaN
     if !(MIN_SOLID_FRACTION..1.0).contains(&fraction) {
         let region = (0..regions.len()).max_by_key(|&r| (counts[r], r)).unwrap_or(full.region);
-        return Some(CellParticle { region, ..full });
+        return Some(LayoutPoint { region, ..full });
     }
     let region = (0..regions.len()).filter(|&r| regions[r].material.is_some()).max_by_key(|&r| (counts[r], r))?;
     let (mut cx, mut cy) = (0.0, 0.0);
@@ -312,7 +348,8 @@ fn cut_cell(
         cx += centroid[r][0];
         cy += centroid[r][1];
     }
-    Some(CellParticle { region, position: [cx / solid as f64, cy / solid as f64], volume: fraction * dx * dx })
+    let position = [cx / solid as f64, cy / solid as f64];
+    Some(LayoutPoint { region, position, volume: fraction * dx * dx, spacing: dx, cell: None })
 }
 
 #[cfg(test)]

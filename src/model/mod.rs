@@ -4,6 +4,7 @@
 
 pub mod build;
 pub mod heterogeneity;
+pub mod layout;
 pub mod stages;
 
 pub use crate::sph::model::{ExactStress, Model};

@@ -45,7 +45,7 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 /// The factorisation label of GMRES on K preconditioned by the Cholesky factor of the compact
 /// stiffness's symmetric part.
 pub const PRECONDITIONED: &str = "gmres on K, cholesky of the compact symmetric part";
-/// The same with the Cholesky factor of the energy Hessian, K without the carrier coupling
+/// The same with the Cholesky factor of the energy Hessian, K without the unsymmetric terms
 /// (where the compact one is not positive definite).
 pub const SYMMETRIC_PART: &str = "gmres on K, cholesky of the energy hessian";
 /// ‖K φ‖ / (max K_ii ‖φ‖) below which a rigid mode φ of a body is free.
@@ -262,7 +262,7 @@ impl Factorised {
         // definite.
         let exact = asymmetry <= SYMMETRY_TOLERANCE && sim.model.scene.solver.hourglass <= 0.0;
         // where the compact part is not positive definite (the crack block's), the symmetric
-        // energy Hessian (K without the carrier coupling) of the full stencil
+        // energy Hessian (K without the unsymmetric terms) of the full stencil
         let factored = if exact {
             Self::cholesky(&stiffness, &unknown, unknowns, true).map(|llt| (llt, "cholesky"))
         } else {

@@ -12,8 +12,8 @@ use serde::Serialize;
 use super::observer::{Observer, StageSummary};
 use super::relaxation::{Relaxation, Relaxer};
 use super::water::wet_fissures;
-use crate::config::CaseSpec;
 use crate::config::PressureProtocol;
+use crate::config::{CaseSpec, Layout};
 use crate::geometry::LiningZone;
 use crate::sph::failure::{failure_index, failure_mode};
 use crate::sph::particles::{FailureMode, Group, Phase, Strength};
@@ -130,16 +130,36 @@ struct Lining {
     outer: Vec<bool>,
 }
 
-/// Lattice neighbours of particle i: the 8 around it (`diagonal`) or the 4 sharing a face.
-fn lattice_neighbours(sim: &Simulation, i: usize, diagonal: bool) -> impl Iterator<Item = usize> + '_ {
+/// Adjacent particles of particle i: on the lattice the 8 around it (`diagonal`) or the 4
+/// sharing a face; on fitted layers the particles within 1.2 (face) or 1.6 (diagonal) times
+/// the larger of the two particles' spacings √V (a layer's neighbours along and across it).
+fn adjacent(sim: &Simulation, i: usize, diagonal: bool) -> Vec<usize> {
+    if sim.model.scene.domain.layout == Layout::Fitted {
+        let p = &sim.model.particles;
+        let reach = if diagonal { 1.6 } else { 1.2 };
+        return sim
+            .neighbours_of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(|&j| {
+                j < p.len() && {
+                    let (a, b) = (p.reference[i], p.reference[j]);
+                    (a[0] - b[0]).hypot(a[1] - b[1]) < reach * p.volume[i].max(p.volume[j]).sqrt()
+                }
+            })
+            .collect();
+    }
     let nx = sim.model.lattice.nx as i64;
     let ny = sim.model.lattice.ny as i64;
     let (ci, cj) = ((i as i64) % nx, (i as i64) / nx);
-    (-1..=1).flat_map(move |dj| (-1..=1).map(move |di| (di, dj))).filter_map(move |(di, dj)| {
-        let (a, b) = (ci + di, cj + dj);
-        let wanted = (di, dj) != (0, 0) && (diagonal || di == 0 || dj == 0);
-        (wanted && (0..nx).contains(&a) && (0..ny).contains(&b)).then_some((b * nx + a) as usize)
-    })
+    (-1..=1)
+        .flat_map(move |dj| (-1..=1).map(move |di| (di, dj)))
+        .filter_map(move |(di, dj)| {
+            let (a, b) = (ci + di, cj + dj);
+            let wanted = (di, dj) != (0, 0) && (diagonal || di == 0 || dj == 0);
+            (wanted && (0..nx).contains(&a) && (0..ny).contains(&b)).then_some((b * nx + a) as usize)
+        })
+        .collect()
 }
 
 fn lining(sim: &Simulation) -> Lining {
@@ -147,7 +167,7 @@ fn lining(sim: &Simulation) -> Lining {
     let n = p.len();
     let (mut inner, mut outer) = (vec![false; n], vec![false; n]);
     for i in (0..n).filter(|&i| p.strength[i].is_some() && p.phase[i] == Phase::Solid) {
-        for j in lattice_neighbours(sim, i, false) {
+        for j in adjacent(sim, i, false) {
             inner[i] |= p.group[j] == Group::Water;
             outer[i] |= p.phase[j] == Phase::Solid && p.strength[j].is_none();
         }
@@ -155,8 +175,9 @@ fn lining(sim: &Simulation) -> Lining {
     Lining { inner, outer }
 }
 
-/// Whether failed particles, connected through their 8 lattice neighbours (neighbour
-/// distance ≤ √2 dx), link an inner and an outer boundary particle.
+/// Whether failed particles, connected through their diagonal adjacency ([`adjacent`]: the 8
+/// lattice neighbours, neighbour distance ≤ √2 dx), link an inner and an outer boundary
+/// particle.
 fn failed_through(sim: &Simulation, lining: &Lining) -> bool {
     let p = &sim.model.particles;
     let mut seen = vec![false; p.len()];
@@ -170,7 +191,7 @@ fn failed_through(sim: &Simulation, lining: &Lining) -> bool {
             if lining.outer[i] {
                 return true;
             }
-            for j in lattice_neighbours(sim, i, true) {
+            for j in adjacent(sim, i, true) {
                 if !seen[j] && p.failure[j] != FailureMode::None {
                     seen[j] = true;
                     stack.push(j);
@@ -283,8 +304,8 @@ impl Fracturing {
                 .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
                 .filter(|&i| {
                     let intact =
-                        lattice_neighbours(sim, i, true).filter(|&j| p.phase[j] == Phase::Solid && !gone[j]).count();
-                    intact <= 2 && lattice_neighbours(sim, i, true).any(|j| gone[j])
+                        adjacent(sim, i, true).into_iter().filter(|&j| p.phase[j] == Phase::Solid && !gone[j]).count();
+                    intact <= 2 && adjacent(sim, i, true).into_iter().any(|j| gone[j])
                 })
                 .collect();
             if loose.is_empty() {

@@ -36,8 +36,11 @@ pub struct Model {
     pub initial_stress: Option<[f64; 3]>,
     /// The kernel.
     pub kernel: &'static dyn Kernel,
-    /// Smoothing length h = κ dx.
+    /// Smoothing length h = κ dx of the lattice (the largest).
     pub smoothing_length: f64,
+    /// Smoothing length h_i = κ × nominal spacing of each particle (h on the lattice, finer on
+    /// graded layers); pairs use the mean h_ij = (h_i + h_j)/2, ghosts h.
+    pub smoothing: Vec<f64>,
     /// The case's exact stress, where it has one.
     pub exact: Option<ExactStress>,
 }

@@ -59,8 +59,9 @@ pub struct Simulation {
     stage_points: Vec<[f64; 2]>,
     /// Kernel-gradient correction matrix L_i of each particle (identity when off).
     pub correction: Vec<Mat2>,
-    /// Load stress σ̃_i seen by each particle from the stress carriers near it.
-    pub load: Vec<Stress>,
+    /// Load stress σ̃_i seen by each particle from the stress carriers near it (`None`: no
+    /// carrier within two rows, its own stress balances its deficiency).
+    pub load: Vec<Option<Stress>>,
     /// Out-of-balance elastic force of each particle at the last step (N/m).
     pub force: Vec<[f64; 2]>,
     /// The force of the step before (for the Rayleigh quotient of the relaxation).
@@ -156,7 +157,7 @@ impl Simulation {
             displacement_gradient: vec![ZERO; n],
             stage_points: Vec::new(),
             correction: vec![IDENTITY; n],
-            load: vec![Stress::ZERO; n],
+            load: vec![None; n],
             force: vec![[0.0; 2]; n],
             previous_force: vec![[0.0; 2]; n],
             carried_force: vec![[0.0; 2]; n],
@@ -182,6 +183,12 @@ impl Simulation {
         self.model.ghosts.len()
     }
 
+    /// The neighbours of particle i in the current lists (particles, then ghosts from index
+    /// `particles.len()` on), within a kernel support and the rebuild skin.
+    pub fn neighbours_of(&self, i: usize) -> &[u32] {
+        self.neighbours.of(i)
+    }
+
     /// Neighbour pairs in the current lists.
     pub fn pair_count(&self) -> usize {
         self.neighbours.pair_count()
@@ -189,6 +196,12 @@ impl Simulation {
 
     fn support_radius(&self) -> f64 {
         self.model.kernel.support() * self.model.smoothing_length
+    }
+
+    /// Whether the particles' smoothing lengths differ (graded layers).
+    fn graded(&self) -> bool {
+        let h = self.model.smoothing_length;
+        self.model.smoothing.iter().any(|&hi| hi != h)
     }
 
     fn refresh_points(&mut self) {
@@ -225,7 +238,7 @@ impl Simulation {
     /// Kernel gradients and values of all pairs at the current positions.
     fn compute_pair_kernel(&mut self) {
         let mut cache = std::mem::take(&mut self.pair_kernel);
-        let h = self.model.smoothing_length;
+        let smoothing = point_smoothing(&self.model);
         let kernel = self.model.kernel;
         self.kernel_points.clone_from(&self.points);
         let points = &self.points;
@@ -233,9 +246,11 @@ impl Simulation {
         cache.clear();
         cache.par_extend((0..nl.len()).into_par_iter().flat_map_iter(|i| {
             let xi = points[i];
+            let smoothing = &smoothing;
             nl.of(i).iter().map(move |&j| {
                 let xj = points[j as usize];
                 let r = [xi[0] - xj[0], xi[1] - xj[1]];
+                let h = 0.5 * (smoothing(i) + smoothing(j as usize));
                 (kernel.gradient(r, h), kernel.value((r[0] * r[0] + r[1] * r[1]).sqrt(), h))
             })
         }));
@@ -246,6 +261,31 @@ impl Simulation {
         let radius = self.support_radius() + self.rebuild.skin();
         let n = self.model.particles.len();
         self.neighbours = cell_list(&self.points, n, radius);
+        if self.graded() {
+            // keep the pairs within the support of their mean smoothing length (and the skin)
+            let smoothing = point_smoothing(&self.model);
+            let (support, skin, points) = (self.model.kernel.support(), self.rebuild.skin(), &self.points);
+            let rows: Vec<Vec<u32>> = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let (xi, hi) = (points[i], smoothing(i));
+                    let keep = |&&j: &&u32| {
+                        let xj = points[j as usize];
+                        let reach = support * 0.5 * (hi + smoothing(j as usize)) + skin;
+                        (xi[0] - xj[0]).powi(2) + (xi[1] - xj[1]).powi(2) < reach * reach
+                    };
+                    self.neighbours.of(i).iter().filter(keep).copied().collect()
+                })
+                .collect();
+            let mut offsets = Vec::with_capacity(n + 1);
+            offsets.push(0);
+            let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+            for row in rows {
+                indices.extend(row);
+                offsets.push(indices.len());
+            }
+            self.neighbours = NeighbourList { offsets, indices };
+        }
         let cracks = &self.model.cracks;
         let points = &self.points;
         let nl = &self.neighbours;
@@ -392,7 +432,8 @@ impl Simulation {
             .fold(2.0, f64::max)
             / 2.0;
         if c + vmax > 0.0 {
-            self.model.scene.solver.cfl * self.model.smoothing_length / ((c + vmax) * amplification)
+            let h_min = self.model.smoothing.iter().copied().fold(self.model.smoothing_length, f64::min);
+            self.model.scene.solver.cfl * h_min / ((c + vmax) * amplification)
         } else {
             0.0
         }
@@ -603,14 +644,14 @@ impl Simulation {
         self.stiffness_with(false, true)
     }
 
-    /// K for preconditioning: without the carrier load's coupling to the traction ghosts (the
-    /// unsymmetric term) and, when `compact`, without the neighbours' hourglass stress (a
-    /// two-radius stencil).
+    /// K for preconditioning: without the unsymmetric terms (the carrier load's coupling to the
+    /// traction ghosts, the own-stress balance of the deficiency) and, when `compact`, without
+    /// the neighbours' hourglass stress (a two-radius stencil).
     pub fn preconditioner_stiffness(&self, compact: bool) -> Stiffness {
         self.stiffness_with(compact, false)
     }
 
-    fn stiffness_with(&self, compact: bool, carrier_coupling: bool) -> Stiffness {
+    fn stiffness_with(&self, compact: bool, unsymmetric: bool) -> Stiffness {
         let p = &self.model.particles;
         let bulk_tangent: Vec<f64> = (0..p.len())
             .map(|i| {
@@ -636,7 +677,7 @@ impl Simulation {
             correction: &self.correction,
             hourglass: self.model.scene.solver.hourglass,
             compact,
-            carrier_coupling,
+            unsymmetric,
         })
     }
 
@@ -728,4 +769,9 @@ impl Simulation {
         let d = self.model.scene.domain;
         std::f64::consts::PI * cs / d.width.max(d.height)
     }
+}
+
+/// The smoothing length of point j (particles, then ghosts, which take the lattice's).
+fn point_smoothing(model: &crate::sph::Model) -> impl Fn(usize) -> f64 + Sync + '_ {
+    move |j| model.smoothing.get(j).copied().unwrap_or(model.smoothing_length)
 }

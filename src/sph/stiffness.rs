@@ -7,8 +7,9 @@
 //! corrected gradient ∇u_i = Σ_j V_j (u_j − u_i) ⊗ L_i ∇W_ij (mirror ghosts move with their
 //! source, reflected), the stress σ_i = σ_i⁰ + D_i : sym ∇u_i (plane strain, tangent bulk
 //! stiffness of the Mie–Grüneisen EOS at the current density), the internal force and the
-//! hourglass control through the same pair sums as the force pass, and the carrier load,
-//! which moves with the tangential stress that traction ghosts copy from their source. The
+//! hourglass control through the same pair sums as the force pass, the carrier load, which
+//! moves with the tangential stress that traction ghosts copy from their source, and the
+//! own-stress balance of the deficiency where no carrier is in reach. The
 //! chain is assembled per particle in sparse rows (gradient → stress and hourglass → force),
 //! each row in a fixed order, so K does not depend on the thread count.
 
@@ -132,10 +133,12 @@ pub struct StiffnessInput<'a> {
     /// reaches three kernel radii: a matrix of two-radius stencil, less than half the
     /// non-zeros of K, for preconditioning.
     pub compact: bool,
-    /// Include the carrier load's dependence on the traction ghosts' source stress (the one
-    /// term that makes K unsymmetric); without it, and without `compact`, K is the Hessian of
+    /// Include the two terms that make K unsymmetric: the carrier load's dependence on the
+    /// traction ghosts' source stress, and the own-stress balance of the deficiency of
+    /// particles without carriers (zero on a regular lattice, the integration-constraint
+    /// correction of fitted layers). Without them, and without `compact`, K is the Hessian of
     /// the elastic and hourglass energy: symmetric, positive semi-definite.
-    pub carrier_coupling: bool,
+    pub unsymmetric: bool,
 }
 
 /// A sparse row: (column particle, coefficient) sorted by column.
@@ -357,12 +360,13 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
         .into_par_iter()
         .map(|i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() })
         .collect();
-    // second row: particles without carriers take their carrier-loaded neighbours' mean
-    let load: Vec<LoadRow> = (0..n)
+    // second row: particles without carriers take their carrier-loaded neighbours' mean;
+    // the flag says whether a carrier is within two rows (else the own stress balances)
+    let load: Vec<(LoadRow, bool)> = (0..n)
         .into_par_iter()
         .map(|i| {
             if !input.solid(i) || own[i].1 > 0.0 {
-                return own[i].0.clone();
+                return (own[i].0.clone(), true);
             }
             let start = input.neighbours.offsets[i];
             let (mut row, mut total) = (Vec::new(), 0.0);
@@ -372,11 +376,14 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                     continue;
                 }
                 let w = input.pair_kernel[start + k].1;
+                if w == 0.0 {
+                    continue;
+                }
                 total += w;
                 row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
             }
             row.iter_mut().for_each(|e| e.1 /= total);
-            row
+            (row, total > 0.0)
         })
         .collect();
     let rows: Vec<Row<Block>> = (0..n)
@@ -440,8 +447,13 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                         block[1][1] += d[1];
                     }
                 }
+                let (load_row, carried) = &load[i];
+                if !carried && input.unsymmetric {
+                    // no carrier within two rows: f_i −= σ_i · d_i
+                    add_stress(acc, &stress[i], [-deficiency[0], -deficiency[1]], 1.0);
+                }
                 // carrier load f_i −= σ̃_i · d_i, σ̃_i moving with the traction ghosts' sources
-                for &(s, weight, comp) in load[i].iter().filter(|_| input.carrier_coupling) {
+                for &(s, weight, comp) in load_row.iter().filter(|_| input.unsymmetric) {
                     let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
                     for &(m, st) in &stress[s as usize] {
                         let d = acc.at(m as usize);

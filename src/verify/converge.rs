@@ -8,7 +8,11 @@
 //!   registry shows up here without further code);
 //! - kernel-gradient correction off;
 //! - κ = h/dx ∈ {1.0, 1.3, 1.6}, CFL ∈ {0.15, 0.3, 0.5}, tolerance ∈ {1e-2, 1e-3, 1e-4}
-//!   (each besides the base value).
+//!   (each besides the base value);
+//! - layout: for the cases with curved outlines (not the crack block, whose straight crack the
+//!   lattice already follows), every dx of the levels again with particles fitted to the
+//!   outlines and graded to dx/[`GRADING`] at them (`domain.layout = "fitted"`), so the
+//!   speed–accuracy trade of the lattice against fitted layers is in the report.
 //!
 //! Every SPH run is repeated `repeat` times (default [`DEFAULT_REPEAT`]); its timing is
 //! the least process CPU time (user + system, every thread) of the repeats, with the
@@ -42,6 +46,9 @@ use crate::verify::{self, VerifyError, VerifyOptions, pct};
 /// Error targets for "the fastest setting that reaches".
 pub const TARGETS: &[f64] = &[0.01, 0.02, 0.05];
 
+/// Near spacing of the layout sweep's fitted runs: dx / GRADING at the outlines.
+pub const GRADING: f64 = 3.0;
+
 /// Timed runs per setting unless `--repeat` says otherwise.
 pub const DEFAULT_REPEAT: usize = 3;
 
@@ -72,24 +79,31 @@ pub struct Setting {
     pub cfl: f64,
     /// Relaxation tolerance.
     pub tolerance: f64,
+    /// Spacing at the fitted outlines of a fitted, graded layout; `None` for the lattice.
+    pub fitted_near_dx: Option<f64>,
 }
 
 impl Setting {
     fn overrides(&self) -> Vec<String> {
-        vec![
+        let mut o = vec![
             format!("domain.dx={:?}", self.dx),
             format!("solver.kernel=\"{}\"", self.kernel),
             format!("solver.correction={}", self.correction),
             format!("solver.kappa={:?}", self.kappa),
             format!("solver.cfl={:?}", self.cfl),
             format!("solver.tolerance={:?}", self.tolerance),
-        ]
+        ];
+        if let Some(near) = self.fitted_near_dx {
+            o.extend(["domain.layout=\"fitted\"".to_string(), format!("domain.near_dx={near:?}")]);
+        }
+        o
     }
 
     /// Short description.
     pub fn label(&self) -> String {
+        let layout = self.fitted_near_dx.map_or("lattice".to_string(), |n| format!("fitted, near dx {n}"));
         format!(
-            "dx {} {} corr {} κ {} CFL {} tol {:e}",
+            "dx {} {layout} {} corr {} κ {} CFL {} tol {:e}",
             self.dx,
             self.kernel,
             if self.correction { "on" } else { "off" },
@@ -100,8 +114,8 @@ impl Setting {
     }
 }
 
-/// The settings of the sweep around a base.
-pub fn sweep_settings(levels: &[f64], base: &Setting) -> Vec<Setting> {
+/// The settings of the sweep around a base; `fitted` adds the layout sweep.
+pub fn sweep_settings(levels: &[f64], base: &Setting, fitted: bool) -> Vec<Setting> {
     let mut out = Vec::new();
     let mut push = |s: Setting| {
         if !out.iter().any(|o: &Setting| {
@@ -111,6 +125,7 @@ pub fn sweep_settings(levels: &[f64], base: &Setting) -> Vec<Setting> {
                 && o.kappa == s.kappa
                 && o.cfl == s.cfl
                 && o.tolerance == s.tolerance
+                && o.fitted_near_dx == s.fitted_near_dx
         }) {
             out.push(s);
         }
@@ -130,6 +145,9 @@ pub fn sweep_settings(levels: &[f64], base: &Setting) -> Vec<Setting> {
     }
     for tolerance in [1e-2, 1e-3, 1e-4] {
         push(Setting { sweep: "tolerance".into(), tolerance, ..base.clone() });
+    }
+    for &dx in levels.iter().filter(|_| fitted) {
+        push(Setting { sweep: "layout".into(), dx, fitted_near_dx: Some(dx / GRADING), ..base.clone() });
     }
     out
 }
@@ -240,6 +258,7 @@ fn write_csv_table(path: &Path, rows: &[SweepRow]) -> Result<(), csv::Error> {
     w.write_record([
         "sweep",
         "dx",
+        "fitted_near_dx",
         "particles",
         "kernel",
         "correction",
@@ -268,6 +287,7 @@ fn write_csv_table(path: &Path, rows: &[SweepRow]) -> Result<(), csv::Error> {
         w.write_record([
             st.sweep.clone(),
             st.dx.to_string(),
+            st.fitted_near_dx.map_or(String::new(), |v| v.to_string()),
             r.particles.to_string(),
             st.kernel.clone(),
             st.correction.to_string(),
@@ -441,8 +461,9 @@ pub fn run_sweep(
         kappa: s.kappa,
         cfl: s.cfl,
         tolerance: s.tolerance,
+        fitted_near_dx: None,
     };
-    let settings = sweep_settings(&sorted, &base);
+    let settings = sweep_settings(&sorted, &base, case != "crack-block");
     let mut rows = Vec::new();
     for (k, st) in settings.iter().enumerate() {
         let mut ov = overrides.to_vec();
@@ -501,31 +522,50 @@ fn write_outputs(
     let t: Vec<f64> = res.iter().map(|r| r.cpu_s).collect();
     let (res_wx, res_wy) = whiskers(&res);
     let order = plot::fitted_order(&dxs, &e_t);
+    let fitted: Vec<&SweepRow> = rows.iter().filter(|r| r.setting.sweep == "layout" && r.failure.is_none()).collect();
+    let f_dx: Vec<f64> = fitted.iter().map(|r| r.setting.dx).collect();
+    let f_t: Vec<f64> = fitted.iter().map(|r| r.tensor_rel_l2).collect();
+    let f_cpu: Vec<f64> = fitted.iter().map(|r| r.cpu_s).collect();
+    let fitted_order = plot::fitted_order(&f_dx, &f_t);
+    let fitted_label = format!("tensor, fitted layers graded to dx/{GRADING}");
+    let fitted_series = format!("resolution series, fitted graded to dx/{GRADING}");
     let mut figs = Vec::new();
     if res.len() >= 2 {
+        let mut by_dx = vec![
+            Series::points("tensor", &dxs, &e_t),
+            Series::points("σ1", &dxs, &e_1),
+            Series::points("σ3", &dxs, &e_3),
+        ];
+        if !fitted.is_empty() {
+            by_dx.push(Series::points(&fitted_label, &f_dx, &f_t));
+        }
         plot::loglog(
             &out.join("error-vs-dx.png"),
-            &format!("{case}: SPH error against the FEM vs particle spacing"),
+            &format!("{case}: SPH error against the FEM vs far-field particle spacing"),
             "dx (m)",
             "relative L2 error (regular probes)",
-            &[Series::points("tensor", &dxs, &e_t), Series::points("σ1", &dxs, &e_1), Series::points("σ3", &dxs, &e_3)],
+            &by_dx,
             true,
         )?;
         figs.push("error-vs-dx.png");
+        let mut by_time = vec![
+            Series::line_points("resolution series, lattice", &t, &e_t),
+            Series::line("CPU time min–max of the repeats", &res_wx, &res_wy),
+        ];
+        if !fitted.is_empty() {
+            by_time.push(Series::line_points(&fitted_series, &f_cpu, &f_t));
+        }
         plot::loglog(
             &out.join("error-vs-time.png"),
             &format!("{case}: error vs SPH CPU time (resolution series)"),
             "SPH process CPU time, least of the repeats (s)",
             "tensor relative L2 error",
-            &[
-                Series::line_points("resolution series", &t, &e_t),
-                Series::line("CPU time min–max of the repeats", &res_wx, &res_wy),
-            ],
+            &by_time,
             false,
         )?;
         figs.push("error-vs-time.png");
     }
-    let sweeps = ["resolution", "kernel", "correction", "kappa", "cfl", "tolerance"];
+    let sweeps = ["resolution", "kernel", "correction", "kappa", "cfl", "tolerance", "layout"];
     let data: Vec<(String, Vec<f64>, Vec<f64>)> = sweeps
         .iter()
         .map(|s| {
@@ -596,6 +636,12 @@ fn write_outputs(
             let _ = writeln!(md, "- {}", r.setting.label());
         }
         md.push('\n');
+    }
+    if let Some(o) = fitted_order {
+        let _ = writeln!(
+            md,
+            "Fitted order of the layout series (fitted layers graded to dx/{GRADING}, tensor error against dx): {o:.2}\n"
+        );
     }
     if let Some(o) = order {
         let _ = writeln!(md, "Fitted order of the resolution series (tensor error against dx): {o:.2}\n");
@@ -670,7 +716,7 @@ fn write_outputs(
     std::fs::write(&p, markdown_to_html(&format!("iksph converge {case}"), &md)).map_err(io_err(&p))?;
     let fastest: Vec<serde_json::Value> =
         TARGETS.iter().map(|&t| serde_json::json!({"target": t, "fastest": fastest_reaching(rows, t)})).collect();
-    let v = serde_json::json!({"case": case, "fem_wall_s": fem_wall_s, "fitted_order": order, "timing": "least process CPU time (user + system) of the repeats", "repeat": repeats, "machine": machine, "runs": rows, "fastest": fastest, "pareto_front": front});
+    let v = serde_json::json!({"case": case, "fem_wall_s": fem_wall_s, "fitted_order": order, "fitted_layout_order": fitted_order, "timing": "least process CPU time (user + system) of the repeats", "repeat": repeats, "machine": machine, "runs": rows, "fastest": fastest, "pareto_front": front});
     let p = out.join("converge.json");
     std::fs::write(&p, serde_json::to_string_pretty(&v).expect("json") + "\n").map_err(io_err(&p))?;
     Ok(())
@@ -728,16 +774,19 @@ mod tests {
             kappa: 1.3,
             cfl: 0.3,
             tolerance: 1e-3,
+            fitted_near_dx: None,
         }
     }
 
     #[test]
     fn every_registered_kernel_is_swept() {
-        let s = sweep_settings(&[0.1, 0.05, 0.025, 0.02], &base());
+        let s = sweep_settings(&[0.1, 0.05, 0.025, 0.02], &base(), true);
         for k in KERNELS {
             assert!(s.iter().any(|x| x.kernel == k.name()), "kernel {} missing from the sweep", k.name());
         }
         assert_eq!(s.iter().filter(|x| x.sweep == "resolution").count(), 4);
+        assert_eq!(s.iter().filter(|x| x.sweep == "layout" && x.fitted_near_dx.is_some()).count(), 4);
+        assert!(!sweep_settings(&[0.1, 0.05], &base(), false).iter().any(|x| x.fitted_near_dx.is_some()));
         assert!(s.iter().any(|x| !x.correction));
         for (k, v) in [("kappa", 1.0), ("kappa", 1.6)] {
             assert!(s.iter().any(|x| x.sweep == k && x.kappa == v));

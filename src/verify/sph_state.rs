@@ -38,6 +38,9 @@ pub struct SphState {
     pub cracks: Vec<CrackSpec>,
     /// Particle spacing (m).
     pub dx: f64,
+    /// Nominal spacing of each particle (dx on the lattice, finer on graded layers): the MLS
+    /// radius at a probe scales with the spacing of the nearest particle.
+    pub spacing: Vec<f64>,
     /// Stage summaries.
     pub stages: Vec<StageSummary>,
     /// Total steps.
@@ -105,6 +108,7 @@ pub fn run_sph(model: Model, progress: bool) -> Result<SphState, VerifyError> {
             region_names: sim.model.regions.iter().map(|r| r.name.clone()).collect(),
             cracks: sim.model.cracks.clone(),
             dx: sim.model.lattice.dx,
+            spacing: sim.model.smoothing.iter().map(|h| h / sim.model.scene.solver.kappa).collect(),
             stages,
             steps: sim.step,
             wall_s: started.elapsed().as_secs_f64(),
@@ -187,8 +191,12 @@ impl<'a> SphInterpolator<'a> {
         let local_pts: Vec<[f64; 2]> = visible.iter().map(|&k| pts[k as usize]).collect();
         let cand: Vec<u32> = (0..visible.len() as u32).collect();
         let refs: Vec<&[f64]> = local.iter().map(|v| v.as_slice()).collect();
+        let distance = |q: &[f64; 2]| (q[0] - p[0]).hypot(q[1] - p[1]);
+        let nearest =
+            visible.iter().min_by(|&&a, &&b| distance(&pts[a as usize]).total_cmp(&distance(&pts[b as usize])));
+        let spacing = nearest.map_or(self.state.dx, |&k| self.state.spacing[idx[k as usize]]);
         for factor in [MLS_RADIUS, MLS_RADIUS_WIDE] {
-            let radius = factor * self.state.dx;
+            let radius = factor * spacing;
             if let Some(v) = mls_linear(&local_pts, &cand, &refs, p, radius) {
                 let used = local_pts.iter().filter(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < radius).count();
                 let s = Stress::new(v[0], v[1], v[2], v[3]);
@@ -224,6 +232,7 @@ mod tests {
             region_names: model.regions.iter().map(|r| r.name.clone()).collect(),
             cracks: model.cracks.clone(),
             dx: model.lattice.dx,
+            spacing: model.smoothing.iter().map(|h| h / model.scene.solver.kappa).collect(),
             stages: vec![],
             steps: 0,
             wall_s: 0.0,

@@ -58,19 +58,21 @@ pub fn directional_water(xi: [f64; 2], xj: [f64; 2], carrier: &Stress) -> Stress
 /// Particles without carriers of their own but with carrier-loaded neighbours (the second
 /// row, where Σ (L_i + L_j) ∇W_ij ≠ 0 still) take the neighbours' kernel-weighted mean load;
 /// `own` holds every particle's own carrier load, `pair_kernel` the (∇W, W) of each pair.
+/// `None` for a solid with no carrier within two rows: it balances its deficiency with its
+/// own stress ([`balancing_stress`]).
 pub fn second_row(
     phase: &[Phase],
     neighbours: &NeighbourList,
     pair_kernel: &[([f64; 2], f64)],
     own: &[CarrierLoad],
-) -> Vec<Stress> {
+) -> Vec<Option<Stress>> {
     let n = own.len();
     (0..n)
         .into_par_iter()
         .map(|i| {
             let CarrierLoad { mean, weight } = own[i];
             if weight > 0.0 || phase[i] != Phase::Solid {
-                return mean;
+                return Some(mean);
             }
             let (mut sum, mut wsum) = (Stress::ZERO, 0.0);
             let start = neighbours.offsets[i];
@@ -83,9 +85,21 @@ pub fn second_row(
                 sum = sum.add(own[j].mean.scale(w));
                 wsum += w;
             }
-            if wsum > 0.0 { sum.scale(1.0 / wsum) } else { Stress::ZERO }
+            (wsum > 0.0).then(|| sum.scale(1.0 / wsum))
         })
         .collect()
+}
+
+/// The stress that balances particle i's deficiency vector: the carrier load σ̃_i where a
+/// carrier is within two rows, else the particle's own stress σ_i. Inside the solid the
+/// deficiency Σ_j V_i V_j (L_i + L_j) ∇W_ij is the defect of the integration constraint of an
+/// irregular particle distribution (zero on a regular lattice, by symmetry); subtracting
+/// σ_i · d_i makes a uniform stress exact on any distribution (the patch test of fitted and
+/// graded particles), in the spirit of variationally consistent integration (Chen, Hillman &
+/// Rüter 2013) applied to the test side only.
+#[inline]
+pub fn balancing_stress(load: &Option<Stress>, own: &Stress) -> Stress {
+    load.unwrap_or(*own)
 }
 
 /// The pair's share V_i V_j (a + b) of the deficiency vector Σ_j V_i V_j (L_i + L_j) ∇W_ij,
@@ -144,9 +158,10 @@ mod tests {
             edge_force = edge_force.max(f[0].hypot(f[1]));
             // every solid in reach of a carrier (own or second row) sees σ̃ = σ
             if d[0].hypot(d[1]) > 1e-9 {
-                assert!((load[i].xx - sigma.xx).abs() < 1e-6 && (load[i].xy - sigma.xy).abs() < 1e-6);
+                let l = load[i].expect("a carrier within two rows");
+                assert!((l.xx - sigma.xx).abs() < 1e-6 && (l.xy - sigma.xy).abs() < 1e-6);
             }
-            let t = load_traction(&load[i], d);
+            let t = load_traction(&balancing_stress(&load[i], &sigma), d);
             let net = [f[0] - t[0], f[1] - t[1]];
             assert!(net[0].hypot(net[1]) < 1e-9 * sigma.xx.abs(), "particle {i}: {net:?}");
         }

@@ -2,7 +2,8 @@
 //! neighbour pass per step by [`compute`]:
 //!
 //! - [`internal`]: f_i = Σ_{j∈S_i} V_i V_j (σ_i L_i + σ_j L_j) ∇W_ij over solid neighbours S_i;
-//! - [`carrier_load`]: f_i −= σ̃_i · Σ_{j∈S_i} V_i V_j (L_i + L_j) ∇W_ij from the carriers' mean stress;
+//! - [`carrier_load`]: f_i −= σ̃_i · Σ_{j∈S_i} V_i V_j (L_i + L_j) ∇W_ij from the carriers' mean stress
+//!   (σ_i itself where no carrier is within two rows: the integration-constraint correction);
 //! - [`hourglass`]: the exact gradient of the hourglass energy (direct force and hourglass stress);
 //! - [`viscosity`] and [`artificial_stress`]: accelerations of the Monaghan viscosity and the
 //!   Gray–Monaghan–Swift artificial stress;
@@ -51,8 +52,8 @@ pub struct ForceInput<'a> {
     pub correction: &'a [Mat2],
     /// Corrected stage-displacement gradient of each particle.
     pub displacement_gradient: &'a [Mat2],
-    /// Carrier load σ̃_i of each particle.
-    pub load: &'a [Stress],
+    /// Carrier load σ̃_i of each particle (`None`: no carrier within two rows).
+    pub load: &'a [Option<Stress>],
     /// Carried force of each particle (N/m).
     pub carried_force: &'a [[f64; 2]],
     /// The artificial viscosity.
@@ -147,7 +148,7 @@ pub fn compute(input: &ForceInput) -> Vec<([f64; 2], [f64; 2])> {
                     acc[1] += q[1];
                 }
             }
-            let t = carrier_load::load_traction(&input.load[i], deficiency);
+            let t = carrier_load::load_traction(&carrier_load::balancing_stress(&input.load[i], &si), deficiency);
             let carried = input.carried_force[i];
             f[0] += direct[0] + carried[0] - t[0];
             f[1] += direct[1] + carried[1] - t[1];
