@@ -35,6 +35,10 @@ use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
 use crate::config::{InSitu, Kinematics, WaterForm};
 use crate::geometry::segments_cross;
 
+/// Relative distance below the support radius within which a pair counts as outside the
+/// support (round-off of lattice positions; the kernel there is below 1e-27 of its peak).
+pub const SUPPORT_ROUND_OFF: f64 = 1e-9;
+
 /// The solver state around a model.
 pub struct Simulation {
     /// The model, with the current particle state.
@@ -227,6 +231,11 @@ impl Simulation {
         let mut cache = std::mem::take(&mut self.pair_kernel);
         let h = self.model.smoothing_length;
         let kernel = self.model.kernel;
+        // a pair within round-off of the support radius is outside it: at κ = 1, 1.5 or 2 lattice
+        // neighbours lie exactly on the support's edge, and round-off would otherwise decide which
+        // of two mirror-image pairs interact (a carrier with W ≈ 1e-48 makes a particle carrier-loaded
+        // on one side only, and the loads of a balanced patch no longer balance)
+        let edge = kernel.support() * h * (1.0 - SUPPORT_ROUND_OFF);
         self.kernel_points.clone_from(&self.points);
         let points = &self.points;
         let nl = &self.neighbours;
@@ -236,7 +245,8 @@ impl Simulation {
             nl.of(i).iter().map(move |&j| {
                 let xj = points[j as usize];
                 let r = [xi[0] - xj[0], xi[1] - xj[1]];
-                (kernel.gradient(r, h), kernel.value((r[0] * r[0] + r[1] * r[1]).sqrt(), h))
+                let distance = (r[0] * r[0] + r[1] * r[1]).sqrt();
+                if distance >= edge { ([0.0; 2], 0.0) } else { (kernel.gradient(r, h), kernel.value(distance, h)) }
             })
         }));
         self.pair_kernel = cache;

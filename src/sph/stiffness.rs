@@ -375,7 +375,12 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                 total += w;
                 row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
             }
-            row.iter_mut().for_each(|e| e.1 /= total);
+            // as the force pass's second row: no weight (neighbours only at the support's edge), no load
+            if total > 0.0 {
+                row.iter_mut().for_each(|e| e.1 /= total)
+            } else {
+                row.clear()
+            }
             row
         })
         .collect();
