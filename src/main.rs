@@ -386,6 +386,10 @@ fn result_line(
             SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
             SolverError::Interrupted { stage, step } => (stage.clone(), format!("interrupted after step {step}")),
             SolverError::Singular { stage, what, .. } => (stage.clone(), format!("singular stiffness ({what})")),
+            SolverError::Stalled { stage, iterations, residual, tolerance, .. } => (
+                stage.clone(),
+                format!("Newton iterations stalled after {iterations}, residual {residual:.1e} > {tolerance:.0e}"),
+            ),
         };
         let good = last_good
             .map_or("no last-good.vtu (no checkpoint yet)".to_string(), |p| format!("last good state {}", p.display()));

@@ -148,3 +148,60 @@ fn user_probes_are_reported_beside_the_built_in_sets() {
     assert!(report.contains("### User probes user:gauges"), "{report}");
     assert!(report.contains("| g2 | 0 | -3.5 | rock |"), "{report}");
 }
+
+/// Runs `iksph run patch-test` at dx 0.1 with `sets`: exit code 3, and the one error line.
+fn stopped(sets: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cmd = iksph();
+    cmd.args(["run", "patch-test", "--quiet", "--set", "domain.dx=0.1"]);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let out = cmd.arg("--out").arg(dir.path().join("r")).output().unwrap();
+    assert_eq!(out.status.code(), Some(3), "{sets:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        dir.path().join("r.incomplete/last-good.vtu").is_file(),
+        "{sets:?}: a stopped run keeps its last good state"
+    );
+    let err = String::from_utf8(out.stderr).unwrap();
+    err.lines()
+        .find(|l| l.starts_with("error"))
+        .unwrap_or_else(|| panic!("{sets:?}: no error line in {err}"))
+        .to_string()
+}
+
+#[test]
+fn a_blow_up_names_the_setting_that_caused_it() {
+    let relaxation = "solver.method=\"relaxation\"";
+    for (sets, cause, not) in [
+        // issue 13: this named solver.cfl
+        (
+            [relaxation, "solver.artificial_stress=1e6"],
+            "likely cause: solver.artificial_stress = 1e6 is above 1",
+            "solver.cfl",
+        ),
+        // issue 13: this blamed the time step and near-incompressibility
+        ([relaxation, "materials.block.rho=1e-300"], "likely cause: materials.block.rho = 1e-300 kg/m³", "solver.cfl"),
+        (
+            [relaxation, "materials.block.E=1e-300"],
+            "likely cause: materials.block.E = 1e-300 Pa is too soft",
+            "solver.cfl",
+        ),
+        ([relaxation, "solver.cfl=2"], "likely cause: energy growth: solver.cfl = 2 too large", "materials."),
+        // the direct solve: a non-finite solve and stalled Newton iterations name the setting too
+        (
+            ["solver.method=\"direct\"", "materials.block.E=1e-300"],
+            "non-finite displacement; likely cause: materials.block.E = 1e-300",
+            "solver.max_steps",
+        ),
+        (
+            ["solver.method=\"direct\"", "materials.block.nu=0.4999999999"],
+            "likely cause: materials.block.nu = 0.4999999999 is near the incompressible limit",
+            "solver.max_steps",
+        ),
+    ] {
+        let line = stopped(&sets);
+        assert!(line.contains(cause), "{sets:?}: {line:?} lacks {cause:?}");
+        assert!(!line.contains(not), "{sets:?}: {line:?} names {not:?}");
+    }
+}

@@ -526,8 +526,13 @@ impl Factorised {
     }
 }
 
-/// The error for a singular K: the stage, what, and the particles involved (a body, or none).
+/// The error for a singular K: the stage, what (with the setting that likely caused it, if one
+/// is out of range), and the particles involved (a body, or none).
 fn singular(sim: &Simulation, stage: &str, body: &[usize], what: &str) -> SolverError {
+    let what = match sim.suspect_setting() {
+        Some(cause) => format!("{what}; likely cause: {cause}"),
+        None => what.to_string(),
+    };
     let p = &sim.model.particles;
     let centroid = if body.is_empty() {
         [f64::NAN; 2]
@@ -536,7 +541,7 @@ fn singular(sim: &Simulation, stage: &str, body: &[usize], what: &str) -> Solver
     };
     SolverError::Singular {
         stage: stage.to_string(),
-        what: what.to_string(),
+        what,
         particles: body.iter().take(20).copied().collect(),
         count: body.len(),
         centroid,

@@ -61,6 +61,15 @@ impl Relaxer {
             self.load_case_reference = self.stage_force_reference;
         }
         observer.stage_finished(sim, &summary);
+        if !summary.converged && summary.method == "direct" {
+            return Err(SolverError::Stalled {
+                stage: summary.name,
+                iterations: summary.steps,
+                residual: summary.residual,
+                tolerance: sim.model.scene.solver.tolerance,
+                likely_cause: sim.suspect_setting(),
+            });
+        }
         if !summary.converged {
             return Err(SolverError::StepLimit {
                 stage: summary.name,

@@ -43,6 +43,19 @@ pub enum SolverError {
         /// Centroid of the body's reference positions (NaN when none was found).
         centroid: [f64; 2],
     },
+    /// The Newton iterations of a direct solve stopped falling short of the tolerance.
+    Stalled {
+        /// The stage.
+        stage: String,
+        /// Newton iterations taken.
+        iterations: u64,
+        /// Residual reached.
+        residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+        /// The setting that likely caused it (key, value and why), if one is out of range.
+        likely_cause: Option<String>,
+    },
     /// A stage did not reach the tolerance within the step limit.
     StepLimit {
         /// The stage.
@@ -61,9 +74,20 @@ impl std::fmt::Display for SolverError {
         match self {
             SolverError::BlowUp { step, particle, position, what, likely_cause } => write!(
                 f,
-                "numerical blow-up at step {step}: particle {particle} at ({:.4}, {:.4}): {what}; likely cause: {likely_cause}",
-                position[0], position[1]
+                "numerical blow-up at step {step}: particle {particle} at ({}, {}): {what}; likely cause: {likely_cause}",
+                coordinate(position[0]),
+                coordinate(position[1])
             ),
+            SolverError::Stalled { stage, iterations, residual, tolerance, likely_cause } => {
+                write!(
+                    f,
+                    "stage \"{stage}\": the direct solve's Newton iterations stalled after {iterations} at residual {residual:.3e} > solver.tolerance = {tolerance:.1e}; "
+                )?;
+                match likely_cause {
+                    Some(cause) => write!(f, "likely cause: {cause}"),
+                    None => write!(f, "raise solver.tolerance or try solver.method = \"relaxation\""),
+                }
+            }
             SolverError::UnsupportedLoad { stage, net_force_ratio } => write!(
                 f,
                 "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
@@ -91,3 +115,8 @@ impl std::fmt::Display for SolverError {
 }
 
 impl std::error::Error for SolverError {}
+
+/// A coordinate in metres: four decimals, or the exponent form where it has run away.
+fn coordinate(x: f64) -> String {
+    if x.abs() < 1e6 { format!("{x:.4}") } else { format!("{x:.3e}") }
+}

@@ -32,12 +32,29 @@ use super::particles::{Phase, PointState};
 use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
-use crate::config::{InSitu, Kinematics, WaterForm};
+use crate::config::{InSitu, Kinematics, Mode, WaterForm};
 use crate::geometry::segments_cross;
 
 /// Relative distance below the support radius within which a pair counts as outside the
 /// support (round-off of lattice positions; the kernel there is below 1e-27 of its peak).
 pub const SUPPORT_ROUND_OFF: f64 = 1e-9;
+
+/// A setting's value as a user writes it: plain for moderate magnitudes, else in exponent form
+/// (`1e-300`, `1e6`), so that a message quotes the value the scene set.
+pub fn setting_value(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() { format!("{v}") } else { format!("{v:e}") }
+}
+
+/// Poisson's ratio above which a blow-up is put down to near-incompressibility.
+const NEAR_INCOMPRESSIBLE: f64 = 0.49;
+
+/// Acceleration M/(ρ h) of a unit strain (m/s²) beyond which a blow-up is put down to the
+/// density (rock: about 1e5; the products of a step then overflow f64).
+const OVERFLOWING_ACCELERATION: f64 = 1e100;
+
+/// Strain σ_max/E above which a blow-up is put down to a material too soft for the loads
+/// (the small-strain kinematics assume strains far below it).
+const SOFT_STRAIN: f64 = 0.1;
 
 /// The solver state around a model.
 pub struct Simulation {
@@ -494,18 +511,14 @@ impl Simulation {
                 && p.acceleration[i].iter().all(|a| a.is_finite())
                 && p.position[i].iter().all(|a| a.is_finite());
             if !finite {
-                return Some((
-                    i,
-                    "non-finite stress, acceleration or position".to_string(),
-                    "time step too large (lower solver.cfl) or a material near the incompressible limit".to_string(),
-                ));
+                return Some((i, "non-finite stress, acceleration or position".to_string(), self.non_finite_cause()));
             }
             let u = p.displacement(i);
             if u[0].hypot(u[1]) > limit {
                 return Some((
                     i,
                     format!("displacement {:.3e} m exceeds 10 % of the model size", u[0].hypot(u[1])),
-                    "a load without support (check the boundary conditions) or an unstable time step".to_string(),
+                    self.displacement_cause(),
                 ));
             }
             None
@@ -537,11 +550,112 @@ impl Simulation {
                     "kinetic energy {ke:.3e} J/m exceeds the bound {:.3e} J/m set by the loads",
                     self.energy_bound
                 ),
-                likely_cause:
-                    "energy growth: solver.cfl too large, or tensile instability (set solver.artificial_stress)".into(),
+                likely_cause: self.energy_growth_cause(),
             });
         }
         Ok(())
+    }
+
+    /// The setting most likely to have made the solution fail, named by its key and value with
+    /// the reason, if one is out of the range the solver handles: a density so small that force
+    /// over mass overflows, an artificial stress ε above 1, a material near the incompressible
+    /// limit, a material too soft for the loads. Used by the blow-up checks of the time-stepping
+    /// methods and by the direct solve's singular or stalled iterations.
+    pub fn suspect_setting(&self) -> Option<String> {
+        let p = &self.model.particles;
+        let h = self.model.smoothing_length;
+        let mut used: Vec<&super::material::Material> = Vec::new();
+        for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
+            let m = &self.model.materials[p.material[i] as usize];
+            if !used.iter().any(|u| u.name == m.name) {
+                used.push(m);
+            }
+        }
+        // the acceleration of a unit strain, M/(ρ h), beyond any physical scale: the density
+        let acceleration = |m: &super::material::Material| m.p_wave_modulus() / (m.spec.rho * h);
+        if let Some(m) = used.iter().find(|m| acceleration(m) > OVERFLOWING_ACCELERATION) {
+            return Some(format!(
+                "materials.{}.rho = {} kg/m³: a unit strain accelerates a particle by {:.1e} m/s², and force over mass overflows; give the material's real density",
+                m.name,
+                setting_value(m.spec.rho),
+                acceleration(m)
+            ));
+        }
+        let eps = self.model.scene.solver.artificial_stress;
+        if eps > 1.0 {
+            return Some(format!(
+                "solver.artificial_stress = {} is above 1: the artificial stress exceeds the tensile stress it corrects (0.2-0.3 is usual)",
+                setting_value(eps)
+            ));
+        }
+        if let Some(m) =
+            used.iter().filter(|m| m.spec.nu > NEAR_INCOMPRESSIBLE).max_by(|a, b| a.spec.nu.total_cmp(&b.spec.nu))
+        {
+            return Some(format!(
+                "materials.{}.nu = {} is near the incompressible limit (the bulk modulus is {:.1e} times the shear modulus)",
+                m.name,
+                setting_value(m.spec.nu),
+                m.bulk_modulus / m.shear_modulus
+            ));
+        }
+        let stress = self.load_stress();
+        if let Some(m) = used
+            .iter()
+            .filter(|m| stress / m.spec.youngs_modulus > SOFT_STRAIN)
+            .min_by(|a, b| a.spec.youngs_modulus.total_cmp(&b.spec.youngs_modulus))
+        {
+            return Some(format!(
+                "materials.{}.E = {} Pa is too soft for the loads: their stress {:.3e} Pa is a strain of {:.2e}",
+                m.name,
+                setting_value(m.spec.youngs_modulus),
+                stress,
+                stress / m.spec.youngs_modulus
+            ));
+        }
+        None
+    }
+
+    /// The largest stress the loads prescribe (Pa): edge tractions and carriers, the in-situ
+    /// stress and the crack pressures; not the particles' own (which a blow-up inflates).
+    fn load_stress(&self) -> f64 {
+        let norm = |s: &Stress| s.xx.abs().max(s.yy.abs()).max(s.xy.abs());
+        let edges = self.model.ghosts.iter().map(|g| match &g.kind {
+            super::boundary::GhostKind::Traction { prescribed, .. } => norm(prescribed),
+            super::boundary::GhostKind::Carrier(s) => norm(s),
+            super::boundary::GhostKind::Mirror => 0.0,
+        });
+        let in_situ = self.model.initial_stress.iter().flatten().map(|v| v.abs());
+        let cracks = self.model.cracks.iter().map(|c| c.pressure.abs());
+        edges.chain(in_situ).chain(cracks).fold(0.0, f64::max)
+    }
+
+    /// Why the state became non-finite, naming the key and its value.
+    fn non_finite_cause(&self) -> String {
+        self.suspect_setting().unwrap_or_else(|| {
+            format!("time step too large: lower solver.cfl = {}", setting_value(self.model.scene.solver.cfl))
+        })
+    }
+
+    /// Why a particle moved more than 10 % of the model size, naming the key and its value.
+    fn displacement_cause(&self) -> String {
+        if !self.model.boundary.restrains_rigid_motion() && self.model.scene.solver.mode == Mode::Dynamic {
+            return "a load without support in a dynamic run: no edge in [boundary] is a roller or fixed".into();
+        }
+        self.suspect_setting().unwrap_or_else(|| {
+            format!("an unstable time step: lower solver.cfl = {}", setting_value(self.model.scene.solver.cfl))
+        })
+    }
+
+    /// Why the kinetic energy grew past its bound, naming the key and its value.
+    fn energy_growth_cause(&self) -> String {
+        self.suspect_setting().unwrap_or_else(|| {
+            let s = &self.model.scene.solver;
+            format!(
+                "energy growth: solver.cfl = {} too large (lower it), or the tensile instability (solver.artificial_stress = {}; 0.2-0.3 counters it)",
+                setting_value(s.cfl),
+                setting_value(s.artificial_stress)
+            )
+        })
     }
 
     /// Upper bound for the kinetic energy: 1000 × the strain energy that the largest
