@@ -227,7 +227,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         let mut writer = match RunWriter::create(&dir, &sim, quiet) {
             Ok(w) => w,
             Err(e) => {
-                eprintln!("error: cannot write into {}: {e}", dir.display());
+                eprintln!("error: {e}");
                 return ExitCode::FAILURE;
             }
         };
@@ -275,14 +275,16 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             fracture: outcome.fracture.clone(),
             warnings: thread_warning.iter().cloned().collect(),
         };
-        if let Some(f) = &outcome.fracture
-            && let Err(e) = iksph::io::run::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
-        {
-            eprintln!("error: cannot plot into {}: {e}", dir.display());
-            return ExitCode::FAILURE;
-        }
-        if let Err(e) = io.and_then(|_| write_summary(&dir, &summary)) {
-            eprintln!("error: cannot write into {}: {e}", dir.display());
+        let figures = match &outcome.fracture {
+            Some(f) => iksph::io::run::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
+                .map_err(|e| std::io::Error::other(e.to_string())),
+            None => Ok(()),
+        };
+        // the summary even when a snapshot or a figure could not be written; the first error,
+        // which names its file, is reported
+        let summary_written = write_summary(&dir, &summary);
+        if let Err(e) = io.and(figures).and(summary_written) {
+            eprintln!("error: {e}");
             return ExitCode::FAILURE;
         }
         if !quiet {
@@ -302,7 +304,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             match out_dir.finish() {
                 Ok(d) => d,
                 Err(e) => {
-                    eprintln!("error: cannot move {} to {}: {e}", dir.display(), target.display());
+                    eprintln!("error: {e}");
                     return ExitCode::FAILURE;
                 }
             }

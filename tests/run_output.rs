@@ -215,3 +215,63 @@ fn verify_runs_from_any_directory_with_a_relative_out() {
     assert!(tmp.path().join("rel/x/kirsch/metrics.json").exists());
     assert!(tmp.path().join("rel/x/index.html").exists());
 }
+
+/// A summary to write (the fields do not matter to the file system).
+fn some_summary() -> iksph::io::run::RunSummary {
+    iksph::io::run::RunSummary {
+        scene: "patch-test".into(),
+        scene_toml: String::new(),
+        particles: 0,
+        solid_particles: 0,
+        ghost_particles: 0,
+        neighbour_pairs: 0,
+        threads: 1,
+        modules_active: Vec::new(),
+        in_situ: "none".into(),
+        stages: Vec::new(),
+        steps: 0,
+        residual: 0.0,
+        wall_time_s: 0.0,
+        status: "complete",
+        stopped_in: None,
+        error: None,
+        fracture: None,
+        warnings: Vec::new(),
+    }
+}
+
+/// Issue 13: I/O errors named the directory instead of the file and left `summary.json.tmp`.
+#[test]
+fn io_errors_name_the_file_and_leave_no_temporary_file() {
+    use iksph::config::Scene;
+    use iksph::config::builtin::scene_text;
+    use iksph::io::run::{RunWriter, write_summary};
+    use iksph::model::Model;
+    use iksph::sph::Simulation;
+
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("w");
+    let scene = Scene::from_toml(scene_text("patch-test").unwrap(), &["domain.dx=0.1".into()]).unwrap();
+    let sim = Simulation::new(Model::build(&scene).unwrap());
+    let mut writer = RunWriter::create(&dir, &sim, true).unwrap();
+    // a snapshot whose name a directory has taken
+    let snapshot = dir.join("patch-test_000_initial.vtu");
+    std::fs::create_dir(&snapshot).unwrap();
+    writer.initial(&sim);
+    let e = writer.finish().expect_err("the snapshot cannot be written").to_string();
+    assert!(e.contains(&format!("cannot write {}", snapshot.display())), "{e}");
+    // summary.json taken by a non-empty directory: the rename fails
+    std::fs::create_dir_all(dir.join("summary.json/x")).unwrap();
+    let e = write_summary(&dir, &some_summary()).expect_err("summary.json is a directory").to_string();
+    assert!(e.contains(&format!("cannot write {}", dir.join("summary.json").display())), "{e}");
+    assert!(!dir.join("summary.json.tmp").exists(), "summary.json.tmp left behind");
+    // a directory that is gone: the error names summary.json, not the directory
+    let gone = tmp.path().join("gone");
+    let e = write_summary(&gone, &some_summary()).expect_err("no directory").to_string();
+    assert!(e.contains(&format!("cannot write {}", gone.join("summary.json").display())), "{e}");
+    // and the history
+    let h = tmp.path().join("h");
+    std::fs::create_dir_all(h.join("history.csv")).unwrap();
+    let e = RunWriter::create(&h, &sim, true).err().expect("history.csv is a directory").to_string();
+    assert!(e.contains(&format!("cannot write {}", h.join("history.csv").display())), "{e}");
+}

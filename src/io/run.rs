@@ -232,11 +232,16 @@ const CHECKPOINT_EVERY: u64 = 200;
 impl RunWriter {
     /// Creates the directory and the history file.
     pub fn create(dir: &Path, sim: &Simulation, quiet: bool) -> io::Result<RunWriter> {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir).map_err(cannot_write(dir))?;
         // the header at once, so that a run stopped before its first row still has a readable history
-        let mut history = csv::WriterBuilder::new().has_headers(false).from_path(dir.join("history.csv"))?;
-        history.write_record(HISTORY_COLUMNS)?;
-        history.flush()?;
+        let path = dir.join("history.csv");
+        let mut history = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_path(&path)
+            .map_err(io::Error::from)
+            .map_err(cannot_write(&path))?;
+        history.write_record(HISTORY_COLUMNS).map_err(io::Error::from).map_err(cannot_write(&path))?;
+        history.flush().map_err(cannot_write(&path))?;
         let out = &sim.model.scene.output;
         let progress = if quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
         progress.set_style(
@@ -268,13 +273,15 @@ impl RunWriter {
     /// Writes the next numbered snapshot file and returns its name.
     fn snapshot(&mut self, sim: &Simulation, label: &str, info: &SnapshotInfo) -> io::Result<String> {
         let file = format!("{}_{:03}_{label}.vtu", self.name, self.files);
-        write_snapshot(&self.dir.join(&file), &sim.model.particles, info)?;
+        let path = self.dir.join(&file);
+        write_snapshot(&path, &sim.model.particles, info).map_err(cannot_write(&path))?;
         self.files += 1;
         Ok(file)
     }
 
     fn write_series(&self, suffix: &str, entries: &[(f64, String)]) -> io::Result<()> {
-        write_pvd(&self.dir.join(format!("{}{suffix}.pvd", self.name)), entries)
+        let path = self.dir.join(format!("{}{suffix}.pvd", self.name));
+        write_pvd(&path, entries).map_err(cannot_write(&path))
     }
 
     fn keep_error(&mut self, result: io::Result<()>) {
@@ -318,7 +325,7 @@ impl RunWriter {
         match &self.checkpoint {
             Some((p, info)) => {
                 let path = self.dir.join("last-good.vtu");
-                write_snapshot(&path, p, info)?;
+                write_snapshot(&path, p, info).map_err(cannot_write(&path))?;
                 Ok(Some(path))
             }
             None => Ok(None),
@@ -328,7 +335,7 @@ impl RunWriter {
     /// Flushes the history and ends the progress bar.
     pub fn finish(&mut self) -> io::Result<()> {
         self.progress.finish_and_clear();
-        self.history.flush()?;
+        self.history.flush().map_err(cannot_write(&self.dir.join("history.csv")))?;
         match self.error.take() {
             Some(e) => Err(e),
             None => Ok(()),
@@ -361,7 +368,7 @@ impl Observer for RunWriter {
                 load: r.load_factor,
             };
             if let Err(e) = self.history.serialize(row) {
-                self.error.get_or_insert(e.into());
+                self.error.get_or_insert(cannot_write(&self.dir.join("history.csv"))(e.into()));
             }
         }
         if r.step.is_multiple_of(50) {
@@ -387,13 +394,13 @@ impl Observer for RunWriter {
 
     fn stage_finished(&mut self, sim: &Simulation, summary: &StageSummary) {
         if sim.model.scene.fracture.is_some() && sim.model.stages.iter().any(|s| s.name == summary.name) {
-            let file = format!("sigma3-{}.png", summary.name);
+            let path = self.dir.join(format!("sigma3-{}.png", summary.name));
             if let Err(e) = sigma3_map(
-                &self.dir.join(file),
+                &path,
                 &sim.model.particles,
                 &format!("{}: sigma3 at the end of stage {}", self.name, summary.name),
             ) {
-                self.error.get_or_insert(io::Error::other(e.to_string()));
+                self.error.get_or_insert(cannot_write(&path)(io::Error::other(e.to_string())));
             }
         }
         let round = round_of(&summary.name);
@@ -545,12 +552,15 @@ impl OutputDir {
 
     /// The finished run: replaces the target by the work directory; returns the target.
     pub fn finish(self) -> io::Result<PathBuf> {
+        let replace = |e: io::Error| io::Error::new(e.kind(), format!("cannot replace {}: {e}", self.target.display()));
         if self.target.is_dir() {
-            std::fs::remove_dir_all(&self.target)?;
+            std::fs::remove_dir_all(&self.target).map_err(replace)?;
         } else if self.target.exists() {
-            std::fs::remove_file(&self.target)?;
+            std::fs::remove_file(&self.target).map_err(replace)?;
         }
-        std::fs::rename(&self.work, &self.target)?;
+        std::fs::rename(&self.work, &self.target).map_err(|e| {
+            io::Error::new(e.kind(), format!("cannot move {} to {}: {e}", self.work.display(), self.target.display()))
+        })?;
         Ok(self.target)
     }
 }
@@ -580,6 +590,7 @@ pub fn write_fracture_figures(
         Some(p) => format!("failure modes at failure, p = {:.2} MPa", p / 1e6),
         None => format!("failure modes, {}", result.stopped_by),
     };
+    let named = |path: PathBuf| move |e: PlotError| PlotError::new(format!("cannot write {}: {e}", path.display()));
     category_map(
         &dir.join("failure-modes.png"),
         &title,
@@ -587,7 +598,8 @@ pub fn write_fracture_figures(
         &classes,
         &["intact", "tensile", "shear", "detached"],
         &opts,
-    )?;
+    )
+    .map_err(named(dir.join("failure-modes.png")))?;
     if !result.curve.is_empty() {
         let xs: Vec<f64> = result.curve.iter().map(|c| c.0 / 1e6).collect();
         let ys: Vec<f64> = result.curve.iter().map(|c| c.1 as f64).collect();
@@ -598,17 +610,29 @@ pub fn write_fracture_figures(
             "internal pressure p (MPa)",
             "failed particles",
             &series,
-        )?;
+        )
+        .map_err(named(dir.join("pressure-failures.png")))?;
     }
     Ok(())
 }
 
-/// Writes `summary.json` atomically.
+/// Writes `summary.json` atomically (through `summary.json.tmp`, which a failure removes); the
+/// error names `summary.json`.
 pub fn write_summary(dir: &Path, summary: &RunSummary) -> io::Result<()> {
-    let text = serde_json::to_string_pretty(summary).map_err(io::Error::other)?;
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary).map_err(io::Error::other).map_err(cannot_write(&path))?;
     let tmp = dir.join("summary.json.tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(tmp, dir.join("summary.json"))
+    let result = std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, &path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(cannot_write(&path))
+}
+
+/// The error of writing the file `path`, naming it: "cannot write PATH: REASON" (same kind).
+pub fn cannot_write(path: &Path) -> impl FnOnce(io::Error) -> io::Error + use<> {
+    let path = path.to_path_buf();
+    move |e| io::Error::new(e.kind(), format!("cannot write {}: {e}", path.display()))
 }
 
 #[cfg(test)]
