@@ -247,3 +247,82 @@ fn paper_step_schedule_runs_fixed_stage_lengths() {
     assert!(!r.failures.is_empty(), "nothing failed at 3 MPa");
     assert!(r.failures.iter().all(|f| f.pressure == 3.0e6 && f.stage == "operation"));
 }
+
+/// Mass-weighted mean displacement (m) and mean rotation (rad) of the solids about their
+/// centroid: the rigid part of the displacement field.
+fn rigid_part(sim: &Simulation) -> ([f64; 2], f64) {
+    let p = &sim.model.particles;
+    let solid: Vec<usize> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).collect();
+    let m: f64 = solid.iter().map(|&i| p.mass[i]).sum();
+    let mean = [0, 1].map(|a| solid.iter().map(|&i| p.mass[i] * p.displacement(i)[a]).sum::<f64>() / m);
+    let c = [0, 1].map(|a| solid.iter().map(|&i| p.mass[i] * p.reference[i][a]).sum::<f64>() / m);
+    let (mut num, mut den) = (0.0, 0.0);
+    for &i in &solid {
+        let r = [p.reference[i][0] - c[0], p.reference[i][1] - c[1]];
+        let u = p.displacement(i);
+        num += p.mass[i] * (r[0] * (u[1] - mean[1]) - r[1] * (u[0] - mean[0]));
+        den += p.mass[i] * (r[0] * r[0] + r[1] * r[1]);
+    }
+    (mean, num / den)
+}
+
+/// Issue 13, item 7: a model loaded only by tractions (the crack block: confining traction on
+/// every edge, water in the crack, no support) has free rigid modes; dynamic relaxation must
+/// not let the net force and moment that round-off and failures leave drive it rigidly (it ran
+/// into the 200 000-step limit at p = 1 MPa with a drift of 0.63 mm), in the load cases as in the
+/// rounds after failures. The direct solve removes the rigid part exactly; relaxation removes
+/// the net force and moment after failures. 16 failures at dx 0.05 (just before the crack
+/// reaches both edges, see the next test).
+#[test]
+fn a_model_loaded_only_by_tractions_does_not_drift() {
+    let mut means = Vec::new();
+    for method in ["direct", "relaxation"] {
+        let set = [format!("solver.method=\"{method}\""), "domain.dx=0.05".into(), "fracture.max_failed=16".into()];
+        let set: Vec<&str> = set.iter().map(String::as_str).collect();
+        let done = run_scene(&scene("crack-block-fracture", &set));
+        let (mean, rotation) = rigid_part(&done.sim);
+        let steps: u64 = done.stages.iter().map(|s| s.steps).sum();
+        let peak = (0..done.sim.model.particles.len())
+            .map(|i| done.sim.model.particles.displacement(i))
+            .map(|u| u[0].hypot(u[1]))
+            .fold(0.0, f64::max);
+        println!(
+            "crack block {method}: {} stages, {steps} steps, {} failed, mean displacement ({:.3e}, {:.3e}) m, rotation {rotation:.3e} rad, largest displacement {peak:.3e} m",
+            done.stages.len(),
+            done.fracture.failures.len(),
+            mean[0],
+            mean[1]
+        );
+        assert_eq!(done.fracture.failures.len(), 16);
+        // measured 2026-12-17: mean displacement 1.56e-5 m (direct) and 1.55e-5 m (relaxation),
+        // the mean of the asymmetric crack opening (largest displacement 6.9e-3 m), not a drift;
+        // rotation 1.3e-5 rad. Bounds ×2: 3e-5 m, 3e-5 rad (the drift of issue 13 was 6.3e-4 m)
+        assert!(mean[0].hypot(mean[1]) <= 3e-5, "{method}: mean displacement {mean:?}");
+        assert!(rotation.abs() <= 3e-5, "{method}: rotation {rotation:.3e}");
+        // measured: 105 Newton iterations, 20 271 relaxation steps over 18 stages; bounds ×2
+        let budget = if method == "direct" { 210 } else { 40_000 };
+        assert!(steps <= budget, "{method}: {steps} steps");
+        means.push(mean);
+    }
+    // measured: the two methods' mean displacements differ by 1.2e-7 m; bound 1e-6 m (×8)
+    let d = (means[0][0] - means[1][0]).hypot(means[0][1] - means[1][1]);
+    assert!(d <= 1e-6, "relaxation drifts from the direct solve's state by {d:.3e} m");
+}
+
+/// When the crack reaches both edges of the unsupported block (dx 0.05: the 17th failure), its
+/// halves are cut loose: both methods stop (the relaxation with a blow-up, the direct solve with
+/// stalled Newton iterations), and the message names the failures in a model without support
+/// rather than the time step.
+#[test]
+fn a_block_cut_loose_by_its_crack_names_the_missing_support() {
+    for method in ["direct", "relaxation"] {
+        let set = [format!("solver.method=\"{method}\""), "domain.dx=0.05".into()];
+        let set: Vec<&str> = set.iter().map(String::as_str).collect();
+        let mut sim = Simulation::new(Model::build(&scene("crack-block-fracture", &set)).unwrap());
+        let outcome = protocol::run(&mut sim, &mut Silent);
+        let e = outcome.error.expect("the cut block cannot be solved").to_string();
+        println!("crack block {method}: {e}");
+        assert!(e.contains("failed particles may have cut a piece loose") && e.contains("no support"), "{method}: {e}");
+        assert!(!e.contains("solver.cfl"), "{method}: {e}");
+    }
+}

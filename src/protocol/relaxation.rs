@@ -67,7 +67,7 @@ impl Relaxer {
                 iterations: summary.steps,
                 residual: summary.residual,
                 tolerance: sim.model.scene.solver.tolerance,
-                likely_cause: sim.suspect_setting(),
+                likely_cause: sim.suspect_setting().or_else(|| sim.unsupported_failures()),
             });
         }
         if !summary.converged {

@@ -28,7 +28,7 @@ use super::gradient::{self, GradientInput};
 use super::material::mie_gruneisen_tangent;
 use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
-use super::particles::{Phase, PointState};
+use super::particles::{FailureMode, Phase, PointState};
 use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
@@ -629,6 +629,20 @@ impl Simulation {
         edges.chain(in_situ).chain(cracks).fold(0.0, f64::max)
     }
 
+    /// Where failures have released a model that no support holds (every edge a traction),
+    /// the count: pieces that the failures cut loose move freely, and a solution diverges.
+    pub fn unsupported_failures(&self) -> Option<String> {
+        if self.model.boundary.restrains_rigid_motion() {
+            return None;
+        }
+        let failed = self.model.particles.failure.iter().filter(|f| **f != FailureMode::None).count();
+        (failed > 0).then(|| {
+            format!(
+                "{failed} failed particles may have cut a piece loose from a model that no support holds (no edge in [boundary] is a roller or fixed); add a support or lower fracture.max_failed"
+            )
+        })
+    }
+
     /// Why the state became non-finite, naming the key and its value.
     fn non_finite_cause(&self) -> String {
         self.suspect_setting().unwrap_or_else(|| {
@@ -641,7 +655,7 @@ impl Simulation {
         if !self.model.boundary.restrains_rigid_motion() && self.model.scene.solver.mode == Mode::Dynamic {
             return "a load without support in a dynamic run: no edge in [boundary] is a roller or fixed".into();
         }
-        self.suspect_setting().unwrap_or_else(|| {
+        self.suspect_setting().or_else(|| self.unsupported_failures()).unwrap_or_else(|| {
             format!("an unstable time step: lower solver.cfl = {}", setting_value(self.model.scene.solver.cfl))
         })
     }
