@@ -194,6 +194,23 @@ fn a_blow_up_names_the_setting_that_caused_it() {
             "non-finite displacement; likely cause: materials.block.E = 1e-300",
             "solver.max_steps",
         ),
+        // issue 13: E = 1e300 'converged' in 0 iterations on a NaN force, E = 1e20 stalled unexplained
+        (
+            ["solver.method=\"direct\"", "materials.block.E=1e300"],
+            "non-finite force at the start of stage \"load\"; likely cause: materials.block.E = 1e300 Pa is too stiff",
+            "solver.cfl",
+        ),
+        (
+            [relaxation, "materials.block.E=1e300"],
+            "non-finite force at the start of stage \"load\"; likely cause: materials.block.E = 1e300 Pa is too stiff",
+            "solver.cfl",
+        ),
+        (["solver.method=\"direct\"", "materials.block.E=1e20"], "Newton iterations stalled after", "solver.max_steps"),
+        (
+            ["solver.method=\"direct\"", "materials.block.E=1e20"],
+            "likely cause: materials.block.E = 1e20 Pa is too stiff for the loads",
+            "solver.cfl",
+        ),
         (
             ["solver.method=\"direct\"", "materials.block.nu=0.4999999999"],
             "likely cause: materials.block.nu = 0.4999999999 is near the incompressible limit",

@@ -104,6 +104,23 @@ impl Relaxer {
             sim.start_stage();
         }
         self.stage = Some(index);
+        // a force that is not finite before any step (material constants or loads out of range)
+        // would otherwise pass for "no load" and converge in zero steps
+        if !sim.force_norm().is_finite() {
+            let p = &sim.model.particles;
+            let i = (0..p.len())
+                .find(|&i| p.phase[i] == Phase::Solid && !sim.force[i].iter().all(|f| f.is_finite()))
+                .unwrap_or(0);
+            return Err(SolverError::BlowUp {
+                step: sim.step,
+                particle: i,
+                position: p.position[i],
+                what: format!("non-finite force at the start of stage \"{name}\""),
+                likely_cause: sim
+                    .suspect_setting()
+                    .unwrap_or_else(|| "a material constant or a load out of the range of f64 arithmetic".into()),
+            });
+        }
         let load_case = kind == Relaxation::LoadCase;
         // a release after failures leaves a small net force and moment on a model without
         // supports (dry and wet carriers mixed), in its own round and in every load case after it

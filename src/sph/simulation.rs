@@ -52,6 +52,10 @@ const NEAR_INCOMPRESSIBLE: f64 = 0.49;
 /// density (rock: about 1e5; the products of a step then overflow f64).
 const OVERFLOWING_ACCELERATION: f64 = 1e100;
 
+/// Strain σ_load/E below which a failed solve is put down to a material too stiff for the
+/// loads: the displacement is then within 1e-5 of the positions' round-off (f64, 1e-16).
+const STIFF_STRAIN: f64 = 1e-11;
+
 /// Strain σ_max/E above which a blow-up is put down to a material too soft for the loads
 /// (the small-strain kinematics assume strains far below it).
 const SOFT_STRAIN: f64 = 0.1;
@@ -571,6 +575,21 @@ impl Simulation {
                 used.push(m);
             }
         }
+        // a strain so small that the displacement drowns in the round-off of the positions
+        let stress = self.load_stress();
+        if let Some(m) = used
+            .iter()
+            .filter(|m| stress > 0.0 && stress / m.spec.youngs_modulus < STIFF_STRAIN)
+            .max_by(|a, b| a.spec.youngs_modulus.total_cmp(&b.spec.youngs_modulus))
+        {
+            return Some(format!(
+                "materials.{}.E = {} Pa is too stiff for the loads: their stress {:.3e} Pa is a strain of {:.1e}, and the displacement is lost in the round-off of the positions",
+                m.name,
+                setting_value(m.spec.youngs_modulus),
+                stress,
+                stress / m.spec.youngs_modulus
+            ));
+        }
         // the acceleration of a unit strain, M/(ρ h), beyond any physical scale: the density
         let acceleration = |m: &super::material::Material| m.p_wave_modulus() / (m.spec.rho * h);
         if let Some(m) = used.iter().find(|m| acceleration(m) > OVERFLOWING_ACCELERATION) {
@@ -598,7 +617,6 @@ impl Simulation {
                 m.bulk_modulus / m.shear_modulus
             ));
         }
-        let stress = self.load_stress();
         if let Some(m) = used
             .iter()
             .filter(|m| stress / m.spec.youngs_modulus > SOFT_STRAIN)
