@@ -47,12 +47,21 @@ fn stress_difference(a: &Simulation, b: &Simulation) -> f64 {
 
 #[test]
 fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
-    let cases: [(&str, &[&str]); 5] = [
+    // the lined tunnel on the lattice (graded layers make relaxation's time step 8× smaller);
+    // fitted, graded layers on kirsch
+    let cases: [(&str, &[&str]); 6] = [
         ("patch-test", &["domain.dx = 0.1"]),
         ("kirsch", &["domain.dx = 0.2"]),
+        (
+            "kirsch",
+            &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],
+        ),
         ("lined-circular", &["domain.dx = 0.2"]),
         ("crack-block", &["domain.dx = 0.02"]),
-        ("lined-tunnel", &["domain.width = 30.0", "domain.height = 30.0", "domain.dx = 0.5"]),
+        (
+            "lined-tunnel",
+            &["domain.width = 30.0", "domain.height = 30.0", "domain.dx = 0.5", "domain.layout = \"lattice\""],
+        ),
     ];
     for (name, overrides) in cases {
         let direct = run(name, overrides);

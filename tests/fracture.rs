@@ -177,19 +177,21 @@ fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
     ))
 }
 
-/// The homogeneous lining (m = inf) of the lined tunnel on the 30 m model at dx = 0.3 m
-/// (two to three particles across the 0.6 m lining; lining stresses 8.3 % off the FEM,
-/// `reference/crosscheck.toml`): SPH initiation pressure against the FEM first-crack
-/// pressure of the same model, by the event protocol from 1.0 MPa (the elastic design
-/// pressure) to the first failure.
+/// The homogeneous lining (m = inf) of the lined tunnel on the 30 m model, dx = 0.3 m in the
+/// rock with the scene's fitted layers graded to 0.06 m at the outlines (ten layers across the
+/// 0.6 m lining): SPH initiation pressure against the FEM first-crack pressure of the same
+/// model, by the event protocol from 1.0 MPa (the elastic design pressure) to the first
+/// failure; and the same with layers graded only to 0.1 m, which must lie farther from the FEM
+/// (convergence with the near spacing).
 ///
 /// Measured 2026-12-17 (direct solve, events): FEM 1.940 MPa, tensile, invert inner face
-/// (0.147, −3.295); SPH 1.748 MPa, tensile, invert (0.75, −3.45): |1.748 − 1.94|/1.94 = 9.9 %
-/// (before: (1.6, 1.7] MPa by increments of 0.1 MPa, 12.4 %, with the hourglass reference
-/// reset at every increment). Bound: the measured difference plus 25 %: 12.4 %. The SPH
-/// criterion is evaluated at particle centres, 0.15 m inside the inner face, and the hoop
-/// stress there is a small difference of the stage-3 compression and the pressure's
-/// tension, so the initiation pressure amplifies the lining's stress error.
+/// (0.147, −3.295); SPH 1.9912 MPa, tensile, invert (±0.120, −3.327), 0.03 m inside the inner
+/// face: |1.9912 − 1.94|/1.94 = 2.6 % (the issue asks for 3 %); graded only to 0.1 m 2.0193 MPa
+/// (4.1 %). Bound: the measured difference plus 25 %: 3.3 %. On the lattice (`domain.layout = "lattice"`, two particles across the
+/// lining) it was 1.748 MPa at (0.75, −3.45), 9.9 % low. On the 60 m model the initiation
+/// pressure falls 2.046 / 2.023 / 2.016 / 2.011 MPa at near_dx 0.1 / 0.075 / 0.06 / 0.05 m
+/// against the FEM's 1.965 MPa (the criterion is evaluated at particle centres, half a layer
+/// inside the inner face, where the hoop tension is smaller: first order in near_dx).
 #[test]
 fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
     let overrides = [
@@ -200,14 +202,23 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
         "fracture.pressure_start=1.0e6",
         "fracture.max_failed=1",
     ];
-    let scene = scene("lined-tunnel-fracture", &overrides);
+    let scene_at = |near: &str| {
+        let mut o = overrides.to_vec();
+        o.push(near);
+        scene("lined-tunnel-fracture", &o)
+    };
+    let scene = scene_at("domain.near_dx=0.06");
     let Some((p_fem, zone_fem, mode_fem)) = fem_first_crack(&scene) else { return };
-    let finished = run_scene(&scene);
-    let r = result(&finished);
-    let p_sph = r.initiation_pressure.expect("the homogeneous lining must crack below p_max");
-    assert!(!r.initiation_at_first_increment, "initiation at the first increment: lower fracture.pressure_start");
-    assert_eq!(r.failed_before_pressurization, 0);
-    let at_initiation: Vec<_> = r.failures.iter().filter(|f| f.pressure == p_sph).collect();
+    let initiation = |scene: &Scene| {
+        let finished = run_scene(scene);
+        let r = result(&finished);
+        let p_sph = r.initiation_pressure.expect("the homogeneous lining must crack below p_max");
+        assert!(!r.initiation_at_first_increment, "initiation at the first increment: lower fracture.pressure_start");
+        assert_eq!(r.failed_before_pressurization, 0);
+        let at_initiation: Vec<_> = r.failures.iter().filter(|f| f.pressure == p_sph).cloned().collect();
+        (p_sph, at_initiation)
+    };
+    let (p_sph, at_initiation) = initiation(&scene);
     println!(
         "FEM first crack {:.3} MPa {mode_fem} at the {zone_fem}; SPH initiation {:.4} MPa: {:?}",
         p_fem / 1e6,
@@ -215,23 +226,29 @@ fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
         at_initiation.iter().map(|f| (f.position, f.mode, f.zone)).collect::<Vec<_>>()
     );
     let difference = (p_sph - p_fem).abs() / p_fem;
-    assert!(difference <= 0.124, "SPH {p_sph} Pa against FEM {p_fem} Pa: {difference:.3}");
+    assert!(difference <= 0.033, "SPH {p_sph} Pa against FEM {p_fem} Pa: {difference:.3}");
     assert!(at_initiation.iter().all(|f| f.mode == mode_fem), "mode differs from the FEM's {mode_fem}");
     assert!(
         at_initiation.iter().any(|f| f.zone.map(|z| z.name()) == Some(zone_fem.as_str())),
         "the FEM's first-crack zone {zone_fem} is not among SPH's first failures"
     );
+    let (p_coarse, _) = initiation(&scene_at("domain.near_dx=0.1"));
+    println!("SPH initiation with layers graded to 0.1 m: {:.4} MPa", p_coarse / 1e6);
+    assert!((p_coarse - p_fem).abs() > (p_sph - p_fem).abs(), "no convergence with the near spacing");
 }
 
 /// The paper's step schedule (§5.3) as an option: each stage runs exactly its steps
 /// (balance 4000, excavation at 4000, lining at 5000, water at 6000), failures are
-/// checked after every step and recorded with the full water pressure.
+/// checked after every step and recorded with the full water pressure. On the paper's
+/// regular lattice: graded layers shorten the stable time step, so the same step counts
+/// would cover a shorter transient.
 #[test]
 fn paper_step_schedule_runs_fixed_stage_lengths() {
     let overrides = [
         "domain.width=30.0",
         "domain.height=30.0",
         "domain.dx=0.4",
+        "domain.layout=\"lattice\"",
         "solver.mode=paper-steps",
         "materials.lining.weibull_shape=inf",
         "case.internal_pressure=3.0e6",

@@ -43,7 +43,7 @@ const LAYOUTS: [&[&str]; 2] = [&[], &["domain.near_dx=0.02", "domain.fitted_laye
 
 #[test]
 fn patch_test_is_uniform_in_every_fitted_particle() {
-    // measured 6.0e-10 (layers at dx) and 3.1e-9 (graded, 0.02 m at the circle) of |σ_yy|, dx
+    // measured 1.3e-9 (layers at dx) and 5.0e-9 (graded, 0.02 m at the circle) of |σ_yy|, dx
     // 0.05; the issue asks for 1e-6. Without the own-stress balance of the deficiency
     // (forces::carrier_load::balancing_stress) the ungraded layout gave 1.3e-1.
     for layout in LAYOUTS {
@@ -111,33 +111,40 @@ fn a_linear_displacement_gives_its_exact_strain_on_fitted_particles() {
 fn the_outlines_lie_midway_between_particle_layers() {
     // lined tunnel: the excavation outline (offset 0) and the lining's inner outline (offset
     // −0.6 m) must be particle boundaries, not staircases: no particle closer to either than
-    // half a layer, and the lining exactly two layers at dx 0.3
-    let model = built("lined-tunnel", &["domain.dx=0.3", "domain.layout=\"fitted\""]);
+    // half a layer; across the lining two layers at dx 0.3 without grading, ten with the scene's
+    // near_dx = 0.06
     let family = Family::Horseshoes { centre: [0.0, 0.0], span: 6.1, height: 7.8 };
-    let p = &model.particles;
-    let lining = model.regions.iter().position(|r| r.name == "lining").expect("lining region");
-    let mut offsets: Vec<f64> = Vec::new();
-    for i in 0..p.len() {
-        let c = family.offset_of(p.reference[i]);
-        for outline in [0.0, -0.6] {
-            assert!((c - outline).abs() > 0.15 - 1e-9, "particle {i} at offset {c} is on an outline");
+    for (near, layers) in [(0.3, 2), (0.06, 10)] {
+        let model = built("lined-tunnel", &["domain.dx=0.3", &format!("domain.near_dx={near}")]);
+        assert_eq!(model.scene.domain.layout, iksph::config::Layout::Fitted);
+        let p = &model.particles;
+        let lining = model.regions.iter().position(|r| r.name == "lining").expect("lining region");
+        let half = 0.3 / layers as f64;
+        let mut offsets: Vec<f64> = Vec::new();
+        for i in 0..p.len() {
+            let c = family.offset_of(p.reference[i]);
+            for outline in [0.0, -0.6] {
+                assert!((c - outline).abs() > half - 1e-9, "particle {i} at offset {c} is on an outline");
+            }
+            if p.region[i] as usize == lining {
+                assert!(c > -0.6 && c < 0.0, "lining particle {i} at offset {c}");
+                offsets.push((c * 1e6).round() / 1e6);
+            }
         }
-        if p.region[i] as usize == lining {
-            assert!(c > -0.6 && c < 0.0, "lining particle {i} at offset {c}");
-            offsets.push((c * 1e6).round() / 1e6);
-        }
+        offsets.sort_by(f64::total_cmp);
+        offsets.dedup();
+        let expected: Vec<f64> =
+            (0..layers).map(|k| ((-0.6 + (k as f64 + 0.5) * 2.0 * half) * 1e6).round() / 1e6).collect();
+        assert_eq!(offsets, expected, "{layers} layers across the lining");
     }
-    offsets.sort_by(f64::total_cmp);
-    offsets.dedup();
-    assert_eq!(offsets, vec![-0.45, -0.15], "two layers across the lining");
 }
 
 #[test]
 fn fitted_layers_are_mirror_symmetric_and_fill_the_domain() {
     // every particle has its mirror image about x = 0 (the horseshoe's axis), and the volumes
-    // add up to the model area: measured |Σ V − W H| / (W H) = 2.4e-4 (the Shepard-normalised
+    // add up to the model area: measured |Σ V − W H| / (W H) = 7.9e-5 (the Shepard-normalised
     // blend)
-    let model = built("lined-tunnel", &["domain.dx=0.5", "domain.layout=\"fitted\""]);
+    let model = built("lined-tunnel", &["domain.dx=0.5"]);
     let p = &model.particles;
     let mut keys: Vec<(i64, i64)> =
         p.reference.iter().map(|x| ((x[0] * 1e6).round() as i64, (x[1] * 1e6).round() as i64)).collect();

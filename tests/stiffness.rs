@@ -38,23 +38,29 @@ fn norm(v: &[[f64; 2]]) -> f64 {
     v.iter().map(|a| a[0] * a[0] + a[1] * a[1]).sum::<f64>().sqrt()
 }
 
-/// (scene, overrides, stage, whether an edge has traction ghosts). Traction ghosts copy the
-/// tangential stress of their source into the carrier load, a one-way coupling: K is then not
-/// symmetric (measured max |K − Kᵀ| / max |K| = 8.3e-2 at the corners) and is factorised by LU.
-const CASES: [(&str, &[&str], usize, bool); 6] = [
-    ("patch-test", &["domain.dx = 0.1"], 0, true),
-    ("kirsch", &["domain.dx = 0.4"], 0, false),
-    ("lined-circular", &["domain.dx = 0.2"], 0, false),
-    ("crack-block", &["domain.dx = 0.02"], 0, true),
-    ("lined-tunnel", &["domain.dx = 0.5"], 1, true),
-    ("lined-tunnel", &["domain.dx = 0.5"], 2, true),
+/// (scene, overrides, stage). The lined tunnel's scenes lay fitted, graded layers; kirsch and
+/// the lined tunnel are also run on the other layout.
+const CASES: [(&str, &[&str], usize); 9] = [
+    ("patch-test", &["domain.dx = 0.1"], 0),
+    ("kirsch", &["domain.dx = 0.4"], 0),
+    (
+        "kirsch",
+        &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],
+        0,
+    ),
+    ("lined-circular", &["domain.dx = 0.2"], 0),
+    ("crack-block", &["domain.dx = 0.02"], 0),
+    ("lined-tunnel", &["domain.dx = 0.5"], 1),
+    ("lined-tunnel", &["domain.dx = 0.5"], 2),
+    ("lined-tunnel", &["domain.dx = 0.5", "domain.layout = \"lattice\""], 1),
+    ("lined-tunnel", &["domain.dx = 0.5", "domain.layout = \"lattice\""], 2),
 ];
 
 #[test]
 fn stiffness_is_the_directional_derivative_of_the_force() {
-    // measured ‖f(0) − f(u) − K u‖ / ‖K u‖ = 1.5e-8 – 2.6e-8 at |u| = 1e-7 dx (the EOS's
-    // curvature); the issue asks for 1e-6
-    for (name, overrides, stage, _) in CASES {
+    // measured ‖f(0) − f(u) − K u‖ / ‖K u‖ = 1.5e-8 – 1.2e-7 (the graded lined tunnel) at
+    // |u| = 1e-7 dx (the EOS's curvature); the issue asks for 1e-6
+    for (name, overrides, stage) in CASES {
         let mut sim = at_stage(name, overrides, stage);
         let k = sim.stiffness();
         let f0 = sim.force.clone();
@@ -70,16 +76,16 @@ fn stiffness_is_the_directional_derivative_of_the_force() {
 }
 
 #[test]
-fn stiffness_is_symmetric_without_traction_edges() {
-    // measured 1.7e-16 – 1.9e-16 (kirsch, lined-circular: exact and roller edges)
-    for (name, overrides, stage, traction) in CASES {
-        let a = at_stage(name, overrides, stage).stiffness().asymmetry();
-        println!("{name} stage {stage}: asymmetry {a:.3e}");
-        if traction {
-            assert!(a > 1e-6, "{name}: the traction ghosts' coupling is expected to show");
-        } else {
-            assert!(a < 1e-12, "{name} stage {stage}: asymmetry {a:.3e}");
-        }
+fn the_energy_hessian_is_symmetric_and_only_the_named_terms_are_not() {
+    // K less its two unsymmetric terms (the traction ghosts' coupling, the own-stress balance of
+    // the deficiency) is the Hessian of the elastic and hourglass energy: measured asymmetry
+    // 1.4e-16 – 3.6e-16. K itself: 8.3e-2 with traction edges (their corners), 3.1e-5 on kirsch's
+    // lattice (the cut cells at the hole are irregular), 2e-2 on fitted layers.
+    for (name, overrides, stage) in CASES {
+        let sim = at_stage(name, overrides, stage);
+        let (full, energy) = (sim.stiffness().asymmetry(), sim.preconditioner_stiffness(false).asymmetry());
+        println!("{name} {overrides:?} stage {stage}: asymmetry of K {full:.3e}, of the energy Hessian {energy:.3e}");
+        assert!(energy < 1e-12, "{name} {overrides:?} stage {stage}: {energy:.3e}");
     }
 }
 

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::Scene;
+use crate::config::{Layout, Scene};
 
 /// A built-in case and its parameters (SI; pressures positive in compression).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,12 +91,16 @@ impl CaseSpec {
         let finite = |k: &str, v: f64| {
             if v.is_finite() { Ok(()) } else { Err(format!("case.{k} = {v} must be finite")) }
         };
-        // a layer thinner than the spacing paints a few scattered particles, not a lining
+        // on the lattice a layer thinner than the spacing paints a few scattered particles, not a
+        // lining; fitted layers lay at least one layer across it whatever its thickness
         let at_least_one_spacing = |k: &str, v: f64| {
-            if v >= scene.domain.dx * (1.0 - 1e-9) {
+            if scene.domain.layout == Layout::Fitted || v >= scene.domain.dx * (1.0 - 1e-9) {
                 Ok(())
             } else {
-                Err(format!("case.{k} = {v} is thinner than one particle spacing domain.dx = {}", scene.domain.dx))
+                Err(format!(
+                    "case.{k} = {v} is thinner than one particle spacing domain.dx = {} of the lattice (domain.layout = \"fitted\" lays layers across it)",
+                    scene.domain.dx
+                ))
             }
         };
         match *self {

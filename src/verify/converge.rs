@@ -9,10 +9,11 @@
 //! - kernel-gradient correction off;
 //! - κ = h/dx ∈ {1.0, 1.3, 1.6}, CFL ∈ {0.15, 0.3, 0.5}, tolerance ∈ {1e-2, 1e-3, 1e-4}
 //!   (each besides the base value);
-//! - layout: for the cases with curved outlines (not the crack block, whose straight crack the
-//!   lattice already follows), every dx of the levels again with particles fitted to the
-//!   outlines and graded to dx/[`GRADING`] at them (`domain.layout = "fitted"`), so the
-//!   speed–accuracy trade of the lattice against fitted layers is in the report.
+//! - every run above on the regular lattice; then the layout: for the cases with curved
+//!   outlines (not the crack block, whose straight crack the lattice already follows), every
+//!   dx of the levels again with particles fitted to the outlines and graded to dx/[`GRADING`]
+//!   at them (`domain.layout = "fitted"`), so the speed–accuracy trade of the lattice against
+//!   fitted layers is in the report.
 //!
 //! Every SPH run is repeated `repeat` times (default [`DEFAULT_REPEAT`]); its timing is
 //! the least process CPU time (user + system, every thread) of the repeats, with the
@@ -93,8 +94,9 @@ impl Setting {
             format!("solver.cfl={:?}", self.cfl),
             format!("solver.tolerance={:?}", self.tolerance),
         ];
-        if let Some(near) = self.fitted_near_dx {
-            o.extend(["domain.layout=\"fitted\"".to_string(), format!("domain.near_dx={near:?}")]);
+        match self.fitted_near_dx {
+            Some(near) => o.extend(["domain.layout=\"fitted\"".to_string(), format!("domain.near_dx={near:?}")]),
+            None => o.push("domain.layout=\"lattice\"".to_string()),
         }
         o
     }
