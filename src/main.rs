@@ -76,7 +76,7 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Sweep resolution, kernel, correction, κ, CFL and tolerance against the FEM reference.
+    /// Sweep resolution, kernel, correction, κ, CFL, tolerance and the particle layout against the FEM reference.
     Converge {
         /// The case.
         case: String,

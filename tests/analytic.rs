@@ -152,3 +152,27 @@ fn kirsch_hoop_stress_at_the_hole() {
         }
     }
 }
+
+/// Fitted layers graded to 0.05 m at the outlines (dx = 0.1 m far away): Kirsch (hoop and
+/// radial stress of the solid nearest the hole, r < a + 0.05 m, and the field a < r < 6.1 m)
+/// and the lined circular tunnel (lining and rock ring), against the exact solutions. Measured
+/// values and bounds in `reference/analytic.toml` `[fitted]`; the lattice's at the same dx are
+/// above (Kirsch field 0.90 %, lined circular 5.1 %).
+#[test]
+fn fitted_graded_layers_against_the_exact_solutions() {
+    let reference = reference();
+    let graded = ["domain.dx=0.1", "domain.layout=\"fitted\"", "domain.near_dx=0.05"];
+    let sim = run("kirsch", &graded);
+    let field = polar_error(&sim, &|r| r > 3.05 && r < 6.1);
+    let ring = polar_error(&sim, &|r| r > 3.05 && r < 3.1);
+    let sim = run("lined-circular", &graded);
+    let all = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
+    let lining = polar_error(&sim, &|r| r > 2.45 && r < 3.05);
+    println!(
+        "fitted, graded to 0.05 m: kirsch field {field:.4}, ring {ring:.4}; lined-circular all {all:.4}, lining {lining:.4}"
+    );
+    assert!(field <= bound(&reference, "fitted.kirsch_field_bound"), "{field}");
+    assert!(ring <= bound(&reference, "fitted.kirsch_ring_bound"), "{ring}");
+    assert!(all <= bound(&reference, "fitted.lined_circular_all_bound"), "{all}");
+    assert!(lining <= bound(&reference, "fitted.lined_circular_lining_bound"), "{lining}");
+}

@@ -283,6 +283,24 @@ mod tests {
     }
 
     #[test]
+    fn points_at_arc_length_start_at_the_crown_top_and_are_mirror_symmetric() {
+        for inset in [-0.9, 0.0, 0.6] {
+            let g = HorseshoeGeometry::new([0.0, 0.0], B, H, inset);
+            let top = g.point_at_length(0.0);
+            assert_relative_eq!(top[0], 0.0, epsilon = 1e-12);
+            assert_relative_eq!(top[1], 0.5 * H - inset, epsilon = 1e-12);
+            let perimeter = g.perimeter();
+            for k in 1..50 {
+                let s = perimeter * k as f64 / 50.0;
+                let (p, q) = (g.point_at_length(s), g.point_at_length(perimeter - s));
+                assert!(g.signed_distance(p).abs() < 1e-9, "inset {inset}, s {s}: off the outline");
+                assert_relative_eq!(p[0], -q[0], epsilon = 1e-9);
+                assert_relative_eq!(p[1], q[1], epsilon = 1e-9);
+            }
+        }
+    }
+
+    #[test]
     fn invert_radius_and_dimensions_match_cases_md() {
         let g = HorseshoeGeometry::new([0.0, 0.0], B, H, 0.0);
         assert_relative_eq!(g.invert_radius, 2.7216, epsilon = 5e-5);

@@ -352,3 +352,68 @@ fn normalise_blend_volumes(
         p.volume *= s;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn region(shape: Shape) -> RegionSpec {
+        RegionSpec { name: "r".into(), shape: Some(shape), material: None, pressure: 0.0 }
+    }
+
+    const SECTION: Family = Family::Horseshoes { centre: [0.0, 0.0], span: 6.1, height: 7.8 };
+
+    #[test]
+    fn a_lining_and_its_core_make_one_family_of_two_outlines() {
+        let (centre, span, height) = ([0.0, 0.0], 6.1, 7.8);
+        let regions = [
+            region(Shape::HorseshoeLining { centre, span, height, thickness: 0.6 }),
+            region(Shape::Horseshoe { centre, span, height, inset: 0.6 }),
+            region(Shape::Rectangle { centre, width: 1.0, height: 1.0 }),
+        ];
+        assert_eq!(families(&regions), vec![(SECTION, vec![-0.6, 0.0])]);
+    }
+
+    #[test]
+    fn band_layers_grow_from_the_near_spacing_to_dx() {
+        let spec = FittedLayers { dx: 0.3, near: 0.1, growth: 1.25, band: 2, between: 0 };
+        let t = spec.band_thicknesses();
+        let expected = [0.1, 0.125, 0.15625, 0.1953125, 0.244140625, 0.3, 0.3];
+        assert_eq!(t.len(), expected.len());
+        for (a, b) in t.iter().zip(expected) {
+            assert!((a - b).abs() < 1e-12, "{t:?}");
+        }
+        let ungraded = FittedLayers { near: 0.3, ..spec };
+        assert_eq!(ungraded.band_thicknesses(), vec![0.3, 0.3]);
+    }
+
+    #[test]
+    fn layers_tile_the_gap_and_the_bands_without_overlap() {
+        let spec = FittedLayers { dx: 0.3, near: 0.06, growth: 1.25, band: 3, between: 0 };
+        let l = layers(&SECTION, &[-0.6, 0.0], &spec);
+        // consecutive layers touch: each one's outer edge is the next one's inner edge
+        for w in l.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            assert!((a.offset + 0.5 * a.thickness - (b.offset - 0.5 * b.thickness)).abs() < 1e-12);
+        }
+        let across: Vec<&Layer> = l.iter().filter(|x| x.offset > -0.6 && x.offset < 0.0).collect();
+        assert_eq!(across.len(), 10, "0.6 m over 0.06 m");
+        assert!(across.iter().all(|x| (x.thickness - 0.06).abs() < 1e-12 && (x.spacing - 0.06).abs() < 1e-12));
+        // the inner band stops before the section's smallest radius of curvature
+        let innermost = l[0];
+        assert!(innermost.offset - 0.5 * innermost.thickness - 0.5 * spec.dx > SECTION.smallest_offset());
+        let last = l[l.len() - 1];
+        assert_eq!((last.thickness, last.spacing), (0.3, 0.3));
+    }
+
+    #[test]
+    fn layer_points_lie_on_their_offset_curve() {
+        for (family, c) in [(SECTION, 0.45), (SECTION, -0.3), (Family::Circles { centre: [1.0, -2.0] }, 3.2)] {
+            let length = family.length(c);
+            for k in 0..40 {
+                let p = family.point(c, length * k as f64 / 40.0);
+                assert!((family.offset_of(p) - c).abs() < 1e-9, "{family:?} offset {c}: {}", family.offset_of(p));
+            }
+        }
+    }
+}

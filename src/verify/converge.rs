@@ -103,7 +103,7 @@ impl Setting {
 
     /// Short description.
     pub fn label(&self) -> String {
-        let layout = self.fitted_near_dx.map_or("lattice".to_string(), |n| format!("fitted, near dx {n}"));
+        let layout = self.fitted_near_dx.map_or("lattice".to_string(), |n| format!("fitted, near dx {n:.4}"));
         format!(
             "dx {} {layout} {} corr {} κ {} CFL {} tol {:e}",
             self.dx,
