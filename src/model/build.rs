@@ -1,7 +1,7 @@
 //! Building a model from a scene: the paper's "particle domain searching method"
-//! (§4.1) by signed-distance shapes paints regions and materials on the lattice, cut
-//! cells fit curved surfaces that are void from the start, ghost layers carry the
-//! edge conditions.
+//! (§4.1) by signed-distance shapes paints regions and materials on the particles — the
+//! lattice, where cut cells fit curved surfaces that are void from the start, or the fitted
+//! layers of [`super::layout`] — and ghost layers carry the edge conditions.
 
 use super::heterogeneity::draw_properties;
 use super::layout::{FittedLayers, LayoutPoint, fitted_points};
@@ -157,31 +157,29 @@ impl Model {
                 fitted_points(&lattice, &regions, &layers, kernel, h, &region_at, cell_particle)?
             }
         };
-        let mut cell_particle = vec![None; lattice.nx * lattice.ny];
+        let mut particle_of_cell = vec![None; lattice.nx * lattice.ny];
         for (k, p) in points.iter().enumerate() {
             if let Some(c) = p.cell {
-                cell_particle[c] = Some(k);
+                particle_of_cell[c] = Some(k);
             }
         }
-        {
-            for cell in &points {
-                particles.push_void(cell.position, cell.region as u16, cell.volume);
-                let r = &regions[cell.region];
-                let k = particles.len() - 1;
-                match &r.material {
-                    Some(m) => {
-                        let mi = material_names.iter().position(|n| *n == m).expect("validated material");
-                        let mat = &materials[mi];
-                        let s0 = initial_stress
-                            .map_or(Stress::ZERO, |s| Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1])));
-                        particles.make_solid(k, mi as u32, mat.spec.rho, mat.shear_modulus, mat.bulk_modulus, s0);
-                        draw_properties(&mut particles, k, mat, seed);
-                    }
-                    None => {
-                        particles.make_void(k, Stress::pressure(r.pressure));
-                        if r.pressure != 0.0 {
-                            particles.group[k] = Group::Water;
-                        }
+        for cell in &points {
+            particles.push_void(cell.position, cell.region as u16, cell.volume);
+            let r = &regions[cell.region];
+            let k = particles.len() - 1;
+            match &r.material {
+                Some(m) => {
+                    let mi = material_names.iter().position(|n| *n == m).expect("validated material");
+                    let mat = &materials[mi];
+                    let s0 = initial_stress
+                        .map_or(Stress::ZERO, |s| Stress::new(s[0], s[1], s[2], mat.spec.nu * (s[0] + s[1])));
+                    particles.make_solid(k, mi as u32, mat.spec.rho, mat.shear_modulus, mat.bulk_modulus, s0);
+                    draw_properties(&mut particles, k, mat, seed);
+                }
+                None => {
+                    particles.make_void(k, Stress::pressure(r.pressure));
+                    if r.pressure != 0.0 {
+                        particles.group[k] = Group::Water;
                     }
                 }
             }
@@ -209,7 +207,7 @@ impl Model {
         let mut ghosts = build_ghosts(&lattice, &boundary, layers, exact_ref).map_err(BuildError::Boundary)?;
         for g in &mut ghosts {
             if let Some(cell) = g.source {
-                g.source = Some(cell_particle[cell].ok_or_else(|| {
+                g.source = Some(particle_of_cell[cell].ok_or_else(|| {
                     BuildError::Layout(format!(
                         "the lattice cell at {:?} that an edge ghost mirrors is inside the fitted layers; enlarge the domain or lower domain.fitted_layers",
                         lattice.centre((cell % lattice.nx) as i64, (cell / lattice.nx) as i64)

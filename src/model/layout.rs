@@ -7,13 +7,14 @@
 //! Outlines that are parallel curves of one another (concentric circles; horseshoes of one
 //! section with different insets) form a [`Family`], parametrised by the signed offset c from
 //! its base curve (a circle's radius; minus a horseshoe's inset). Between two outlines of a
-//! family lie `domain.lining_layers` layers (by default the gap over dx, rounded, at least one);
-//! beyond the outermost and the innermost outline `domain.fitted_layers` layers of thickness
-//! dx. Each layer is the parallel curve at its mid offset, sampled at equal arc length
-//! (spacing the smaller of dx and the layer thickness) from the top of the section, so the
-//! layout is mirror-symmetric about the section's vertical axis (circles also about the
-//! horizontal one); a layer particle's volume is its exact share of the strip between the
-//! layer's edges. Lattice points inside a band are left out, and the volumes of the
+//! family lie `domain.lining_layers` layers (by default the gap over `domain.near_dx`, rounded,
+//! at least one); beyond the outermost and the innermost outline layers graded from near_dx by
+//! `domain.growth` per layer up to dx, then `domain.fitted_layers` layers of thickness dx. Each
+//! layer is the parallel curve at its mid offset, sampled at equal arc length (spacing the
+//! layer's thickness, at most dx) from the top of the section, so the layout is
+//! mirror-symmetric about the section's vertical axis (circles also about the horizontal one);
+//! a layer particle's volume is its exact share of the strip between the layer's edges and its
+//! smoothing length κ times its spacing. Lattice points inside a band are left out, and the volumes of the
 //! particles next to a band edge are normalised by their Shepard sum so that the overlaps
 //! and gaps between the band's curved edge and the lattice cells do not bias the
 //! integration (SPHinXsys-style body-fitted particles without the relaxation step).
