@@ -276,7 +276,7 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             warnings: thread_warning.iter().cloned().collect(),
         };
         let figures = match &outcome.fracture {
-            Some(f) => iksph::io::run::write_fracture_figures(&dir, p, f, sim.model.lattice.dx)
+            Some(f) => iksph::io::run::write_fracture_figures(&dir, p, f, failing_spacing(&sim))
                 .map_err(|e| std::io::Error::other(e.to_string())),
             None => Ok(()),
         };
@@ -410,6 +410,16 @@ fn result_line(
         })
         .collect();
     format!("{} — {}", if all { "converged" } else { "not converged" }, per.join(", "))
+}
+
+/// The smallest spacing of the particles that can fail (the marker size of the failure map:
+/// dx on the lattice, the lining's layers on fitted, graded particles).
+fn failing_spacing(sim: &iksph::sph::Simulation) -> f64 {
+    let (p, kappa) = (&sim.model.particles, sim.model.scene.solver.kappa);
+    (0..p.len())
+        .filter(|&i| p.strength[i].is_some())
+        .map(|i| sim.model.smoothing[i] / kappa)
+        .fold(sim.model.lattice.dx, f64::min)
 }
 
 #[cfg(test)]

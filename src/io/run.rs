@@ -575,17 +575,18 @@ pub fn sigma3_map(path: &Path, particles: &Particles, title: &str) -> Result<(),
 }
 
 /// The figures of a fracturing run: the failure-mode map of the particles that can
-/// fail (paper Figs. 10/12/14) and the failed-particle count against the pressure.
+/// fail (paper Figs. 10/12/14), drawn as squares of side `spacing` (m), and the
+/// failed-particle count against the pressure.
 pub fn write_fracture_figures(
     dir: &Path,
     particles: &Particles,
     result: &FractureResult,
-    dx: f64,
+    spacing: f64,
 ) -> Result<(), PlotError> {
     let can_fail: Vec<usize> = (0..particles.len()).filter(|&i| particles.strength[i].is_some()).collect();
     let points: Vec<[f64; 2]> = can_fail.iter().map(|&i| particles.reference[i]).collect();
     let classes: Vec<u8> = can_fail.iter().map(|&i| particles.failure[i].code()).collect();
-    let opts = MapOptions { x_label: "x (m)", y_label: "y (m)", marker_size: dx, ..Default::default() };
+    let opts = MapOptions { x_label: "x (m)", y_label: "y (m)", marker_size: spacing, ..Default::default() };
     let title = match result.failure_pressure {
         Some(p) => format!("failure modes at failure, p = {:.2} MPa", p / 1e6),
         None => format!("failure modes, {}", result.stopped_by),
