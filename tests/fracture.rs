@@ -343,3 +343,40 @@ fn a_block_cut_loose_by_its_crack_names_the_missing_support() {
         assert!(!e.contains("solver.cfl"), "{method}: {e}");
     }
 }
+
+/// The homogeneous lining's initiation pressure against the FEM first crack across the study's
+/// conditions that the fitted-layer issue names (60 m model, the scene's default layout): base,
+/// depth 335 and 760 m, rock II and V (cases.md). A measurement, not a gate (minutes):
+/// `cargo test --release --test fracture -- --ignored across_conditions --nocapture`.
+#[test]
+#[ignore = "measures five conditions on the 60 m model (minutes)"]
+fn homogeneous_initiation_across_conditions() {
+    let homogeneous = ["materials.lining.weibull_shape=inf", "fracture.max_failed=1"];
+    let conditions: [(&str, &[&str]); 5] = [
+        ("base (490 m, rock III)", &[]),
+        ("depth 335 m", &["case.depth=335.0"]),
+        ("depth 760 m", &["case.depth=760.0"]),
+        ("rock II", &["materials.rock.E=20.0e9", "materials.rock.nu=0.22", "materials.rock.rho=2700.0"]),
+        ("rock V", &["materials.rock.E=1.0e9", "materials.rock.nu=0.38", "materials.rock.rho=2150.0"]),
+    ];
+    for (label, extra) in conditions {
+        let o: Vec<&str> = homogeneous.iter().chain(extra.iter()).copied().collect();
+        let scene = scene("lined-tunnel-fracture", &o);
+        let Some((p_fem, zone_fem, mode_fem)) = fem_first_crack(&scene) else { return };
+        let finished = run_scene(&scene);
+        let r = result(&finished);
+        let first = r.failures.first();
+        println!(
+            "{label}: FEM {:.3} MPa {mode_fem} {zone_fem}; SPH {} {:?} {:?} at {:?}",
+            p_fem / 1e6,
+            r.initiation_pressure.map_or("none".to_string(), |p| format!(
+                "{:.4} MPa ({:+.1} %)",
+                p / 1e6,
+                100.0 * (p - p_fem) / p_fem
+            )),
+            first.map(|f| f.mode),
+            first.and_then(|f| f.zone),
+            first.map(|f| f.position)
+        );
+    }
+}
