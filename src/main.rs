@@ -415,11 +415,8 @@ fn result_line(
 /// The smallest spacing of the particles that can fail (the marker size of the failure map:
 /// dx on the lattice, the lining's layers on fitted, graded particles).
 fn failing_spacing(sim: &iksph::sph::Simulation) -> f64 {
-    let (p, kappa) = (&sim.model.particles, sim.model.scene.solver.kappa);
-    (0..p.len())
-        .filter(|&i| p.strength[i].is_some())
-        .map(|i| sim.model.smoothing[i] / kappa)
-        .fold(sim.model.lattice.dx, f64::min)
+    let p = &sim.model.particles;
+    (0..p.len()).filter(|&i| p.strength[i].is_some()).map(|i| sim.model.spacing(i)).fold(sim.model.lattice.dx, f64::min)
 }
 
 #[cfg(test)]

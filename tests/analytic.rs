@@ -2,13 +2,15 @@
 //! test, the lined circular tunnel and Kirsch. Measured errors and their bounds
 //! (measured value + stated margin) are kept in `reference/analytic.toml`.
 
+mod common;
+
+use common::{patch_deviation, polar, polar_error};
 use iksph::config::Scene;
 use iksph::config::builtin;
 use iksph::model::Model;
 use iksph::protocol::{self, Silent};
 use iksph::sph::Simulation;
 use iksph::sph::particles::Phase;
-use iksph::sph::stress::Stress;
 
 fn run(name: &str, overrides: &[&str]) -> Simulation {
     let text = builtin::scene_text(name).expect("built-in scene");
@@ -37,41 +39,10 @@ fn bound(table: &toml::Table, path: &str) -> f64 {
     v.as_float().unwrap_or_else(|| panic!("{path} is not a number"))
 }
 
-/// Polar components (σ_rr, σ_θθ) of a stress about the origin at point x.
-fn polar(s: &Stress, x: [f64; 2]) -> (f64, f64) {
-    let r = x[0].hypot(x[1]);
-    let (c, sn) = (x[0] / r, x[1] / r);
-    (c * c * s.xx + 2.0 * c * sn * s.xy + sn * sn * s.yy, sn * sn * s.xx - 2.0 * c * sn * s.xy + c * c * s.yy)
-}
-
-/// Relative L2 error of (σ_rr, σ_θθ) over the solid particles selected by `keep(r)`.
-fn polar_error(sim: &Simulation, keep: &dyn Fn(f64) -> bool) -> f64 {
-    let exact = sim.model.exact.as_ref().expect("exact solution");
-    let p = &sim.model.particles;
-    let (mut num, mut den) = (0.0, 0.0);
-    for i in 0..p.len() {
-        let x = p.reference[i];
-        if p.phase[i] != Phase::Solid || !keep(x[0].hypot(x[1])) {
-            continue;
-        }
-        let (a, b) = polar(&p.stress[i], x);
-        let (ea, eb) = polar(&exact(x), x);
-        num += (a - ea).powi(2) + (b - eb).powi(2);
-        den += ea * ea + eb * eb;
-    }
-    (num / den).sqrt()
-}
-
 #[test]
 fn patch_test_is_uniform_in_every_particle() {
     let sim = run("patch-test", &[]);
-    let p = &sim.model.particles;
-    let worst = (0..p.len())
-        .map(|i| {
-            let s = p.stress[i];
-            ((s.xx + 1e6).abs().max((s.yy + 2e6).abs()).max(s.xy.abs())) / 2e6
-        })
-        .fold(0.0, f64::max);
+    let worst = patch_deviation(&sim);
     println!("patch test: largest deviation {:.3e} of |σ_yy| (edges included)", worst);
     assert!(worst <= 0.005, "issue 2: uniform to within 0.5 % in every particle; got {worst:.3e}");
     assert!(worst <= bound(&reference(), "patch.max_relative_deviation_bound"));

@@ -5,6 +5,9 @@
 //! outcome (README, "Supported extremes"): converged within a bound that is the measured value
 //! plus the margin stated beside it, or stopped with exit code 3 and a kept snapshot.
 
+mod common;
+
+use common::{patch_deviation, polar_error};
 use iksph::config::Scene;
 use iksph::config::builtin::{SCENES, scene_text};
 use iksph::model::Model;
@@ -120,18 +123,6 @@ fn run(name: &str, overrides: &[&str]) -> (Simulation, RunOutcome) {
     (sim, outcome)
 }
 
-/// Largest deviation of the patch test's stress from the applied (σx, σy) = (−1, −2) MPa, over
-/// |σy| = 2 MPa, in any particle (edges included).
-fn patch_deviation(sim: &Simulation) -> f64 {
-    let p = &sim.model.particles;
-    (0..p.len())
-        .map(|i| {
-            let s = p.stress[i];
-            (s.xx + 1e6).abs().max((s.yy + 2e6).abs()).max(s.xy.abs()) / 2e6
-        })
-        .fold(0.0, f64::max)
-}
-
 /// κ = h/dx from 1.0 (the paper's choice) to 2.0, both methods: the patch test converges and
 /// stays uniform. At κ = 1, 1.5 and 2 lattice neighbours lie exactly on the support's edge;
 /// before the pair kernel treated them as outside, round-off made a carrier with W ≈ 1e-48 load
@@ -160,33 +151,6 @@ fn kappa_from_1_to_2_keeps_the_patch_test_uniform() {
     }
 }
 
-/// Polar components (σ_rr, σ_θθ) of a stress about the origin at point x.
-fn polar(s: &iksph::sph::stress::Stress, x: [f64; 2]) -> (f64, f64) {
-    let r = x[0].hypot(x[1]);
-    let (c, sn) = (x[0] / r, x[1] / r);
-    (c * c * s.xx + 2.0 * c * sn * s.xy + sn * sn * s.yy, sn * sn * s.xx - 2.0 * c * sn * s.xy + c * c * s.yy)
-}
-
-/// Relative L2 error of (σ_rr, σ_θθ) against the scene's exact solution over the solids with
-/// `r_min < r < r_max`.
-fn polar_error(sim: &Simulation, r_min: f64, r_max: f64) -> f64 {
-    let exact = sim.model.exact.as_ref().expect("exact solution");
-    let p = &sim.model.particles;
-    let (mut num, mut den) = (0.0, 0.0);
-    for i in (0..p.len()).filter(|&i| p.phase[i] == iksph::sph::particles::Phase::Solid) {
-        let x = p.reference[i];
-        let r = x[0].hypot(x[1]);
-        if r <= r_min || r >= r_max {
-            continue;
-        }
-        let (a, b) = polar(&p.stress[i], x);
-        let (ea, eb) = polar(&exact(x), x);
-        num += (a - ea).powi(2) + (b - eb).powi(2);
-        den += ea * ea + eb * eb;
-    }
-    (num / den).sqrt()
-}
-
 /// Runs and expects convergence; the simulation, the stage count and the total steps.
 fn converged(name: &str, overrides: &[&str]) -> (Simulation, usize, u64) {
     let started = std::time::Instant::now();
@@ -208,7 +172,7 @@ fn converged(name: &str, overrides: &[&str]) -> (Simulation, usize, u64) {
 fn lined_circular_error(overrides: &[&str]) -> f64 {
     let set = [&["domain.dx=0.2"], overrides].concat();
     let (sim, _, _) = converged("lined-circular", &set);
-    let e = polar_error(&sim, 2.45, 6.1);
+    let e = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
     println!("  lined-circular {set:?}: relative L2 error {e:.4}");
     e
 }

@@ -3,6 +3,9 @@
 //! (a uniform stress with its tractions stays uniform in every particle; a linear displacement
 //! gives its exact strain) and the geometry of the layers.
 
+mod common;
+
+use common::patch_deviation;
 use iksph::config::{Scene, builtin};
 use iksph::model::Model;
 use iksph::model::layout::Family;
@@ -53,13 +56,7 @@ fn patch_test_is_uniform_in_every_fitted_particle() {
             .count();
         assert!(layered > 100, "the inclusion is laid in layers");
         protocol::run(&mut sim, &mut Silent).into_result().expect("converges");
-        let p = &sim.model.particles;
-        let worst = (0..p.len())
-            .map(|i| {
-                let s = p.stress[i];
-                ((s.xx + 1e6).abs().max((s.yy + 2e6).abs()).max(s.xy.abs())) / 2e6
-            })
-            .fold(0.0, f64::max);
+        let worst = patch_deviation(&sim);
         println!("fitted patch test {layout:?}: {layered} layer particles, largest deviation {worst:.3e} of |σ_yy|");
         assert!(worst < 1e-6, "{layout:?}: {worst:.3e}");
     }

@@ -303,9 +303,9 @@ impl Fracturing {
             let loose: Vec<usize> = (0..p.len())
                 .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
                 .filter(|&i| {
-                    let intact =
-                        adjacent(sim, i, true).into_iter().filter(|&j| p.phase[j] == Phase::Solid && !gone[j]).count();
-                    intact <= 2 && adjacent(sim, i, true).into_iter().any(|j| gone[j])
+                    let around = adjacent(sim, i, true);
+                    let intact = around.iter().filter(|&&j| p.phase[j] == Phase::Solid && !gone[j]).count();
+                    intact <= 2 && around.iter().any(|&j| gone[j])
                 })
                 .collect();
             if loose.is_empty() {

@@ -46,6 +46,12 @@ pub struct Model {
 }
 
 impl Model {
+    /// Nominal spacing of particle i (m): its smoothing length over κ (dx on the lattice, the
+    /// layer's on fitted, graded layers).
+    pub fn spacing(&self, i: usize) -> f64 {
+        self.smoothing[i] / self.scene.solver.kappa
+    }
+
     /// Index of a region by name.
     pub fn region_index(&self, name: &str) -> Option<u16> {
         self.regions.iter().position(|r| r.name == name).map(|i| i as u16)

@@ -375,6 +375,8 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                 if j >= n || own[j].1 <= 0.0 || !input.solid(j) {
                     continue;
                 }
+                // as the force pass's second row: a neighbour outside the support (W = 0) adds no
+                // load, so the row has entries only where the total weight is positive
                 let w = input.pair_kernel[start + k].1;
                 if w == 0.0 {
                     continue;
@@ -382,12 +384,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                 total += w;
                 row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
             }
-            // as the force pass's second row: no weight (neighbours only at the support's edge), no load
-            if total > 0.0 {
-                row.iter_mut().for_each(|e| e.1 /= total)
-            } else {
-                row.clear()
-            }
+            row.iter_mut().for_each(|e| e.1 /= total);
             (row, total > 0.0)
         })
         .collect();

@@ -108,7 +108,7 @@ pub fn run_sph(model: Model, progress: bool) -> Result<SphState, VerifyError> {
             region_names: sim.model.regions.iter().map(|r| r.name.clone()).collect(),
             cracks: sim.model.cracks.clone(),
             dx: sim.model.lattice.dx,
-            spacing: sim.model.smoothing.iter().map(|h| h / sim.model.scene.solver.kappa).collect(),
+            spacing: (0..n).map(|i| sim.model.spacing(i)).collect(),
             stages,
             steps: sim.step,
             wall_s: started.elapsed().as_secs_f64(),
@@ -160,15 +160,7 @@ impl<'a> SphInterpolator<'a> {
     /// (a diagnostic beside the MLS value: no interpolation at all).
     pub fn nearest(&self, region: &str, p: [f64; 2]) -> Option<(f64, FieldValues)> {
         let (idx, pts, grid) = self.by_region.get(region)?;
-        let k = grid
-            .near(p)
-            .into_iter()
-            .filter(|&k| !self.state.cracks.iter().any(|c| segments_cross(p, pts[k as usize], c.a, c.b)))
-            .min_by(|&a, &b| {
-                let da = (pts[a as usize][0] - p[0]).hypot(pts[a as usize][1] - p[1]);
-                let db = (pts[b as usize][0] - p[0]).hypot(pts[b as usize][1] - p[1]);
-                da.total_cmp(&db)
-            })?;
+        let k = nearest_of(pts, &self.visible(pts, grid, p), p)?;
         let i = idx[k as usize];
         let q = pts[k as usize];
         Some((
@@ -177,24 +169,25 @@ impl<'a> SphInterpolator<'a> {
         ))
     }
 
+    /// The particles of a region's cloud near `p` that no crack hides from it.
+    fn visible(&self, pts: &[[f64; 2]], grid: &ProbeGrid, p: [f64; 2]) -> Vec<u32> {
+        grid.near(p)
+            .into_iter()
+            .filter(|&k| !self.state.cracks.iter().any(|c| segments_cross(p, pts[k as usize], c.a, c.b)))
+            .collect()
+    }
+
     /// Values at `p` from region `region` and the number of particles in the fit
     /// (`None` where the region has no particles or too few see the probe).
     pub fn at(&self, region: &str, p: [f64; 2]) -> Option<(FieldValues, usize)> {
         let (idx, pts, grid) = self.by_region.get(region)?;
-        let visible: Vec<u32> = grid
-            .near(p)
-            .into_iter()
-            .filter(|&k| !self.state.cracks.iter().any(|c| segments_cross(p, pts[k as usize], c.a, c.b)))
-            .collect();
+        let visible = self.visible(pts, grid, p);
         let local: Vec<Vec<f64>> =
             self.fields.iter().map(|f| visible.iter().map(|&k| f[idx[k as usize]]).collect()).collect();
         let local_pts: Vec<[f64; 2]> = visible.iter().map(|&k| pts[k as usize]).collect();
         let cand: Vec<u32> = (0..visible.len() as u32).collect();
         let refs: Vec<&[f64]> = local.iter().map(|v| v.as_slice()).collect();
-        let distance = |q: &[f64; 2]| (q[0] - p[0]).hypot(q[1] - p[1]);
-        let nearest =
-            visible.iter().min_by(|&&a, &&b| distance(&pts[a as usize]).total_cmp(&distance(&pts[b as usize])));
-        let spacing = nearest.map_or(self.state.dx, |&k| self.state.spacing[idx[k as usize]]);
+        let spacing = nearest_of(pts, &visible, p).map_or(self.state.dx, |k| self.state.spacing[idx[k as usize]]);
         for factor in [MLS_RADIUS, MLS_RADIUS_WIDE] {
             let radius = factor * spacing;
             if let Some(v) = mls_linear(&local_pts, &cand, &refs, p, radius) {
@@ -205,6 +198,12 @@ impl<'a> SphInterpolator<'a> {
         }
         None
     }
+}
+
+/// The candidate nearest to `p`.
+fn nearest_of(pts: &[[f64; 2]], candidates: &[u32], p: [f64; 2]) -> Option<u32> {
+    let distance = |k: u32| (pts[k as usize][0] - p[0]).hypot(pts[k as usize][1] - p[1]);
+    candidates.iter().copied().min_by(|&a, &b| distance(a).total_cmp(&distance(b)))
 }
 
 #[cfg(test)]
@@ -232,7 +231,7 @@ mod tests {
             region_names: model.regions.iter().map(|r| r.name.clone()).collect(),
             cracks: model.cracks.clone(),
             dx: model.lattice.dx,
-            spacing: model.smoothing.iter().map(|h| h / model.scene.solver.kappa).collect(),
+            spacing: (0..model.particles.len()).map(|i| model.spacing(i)).collect(),
             stages: vec![],
             steps: 0,
             wall_s: 0.0,
