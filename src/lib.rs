@@ -31,6 +31,8 @@ pub mod protocol;
 pub mod report;
 /// The SPH discretisation: kernels, neighbours, particles, constitutive update, forces, the simulation.
 pub mod sph;
+/// The Guzeng study: conditions, jobs, the local runner, the merge and the study report.
+pub mod study;
 /// Fixtures shared by the unit tests.
 #[cfg(test)]
 mod test_support;

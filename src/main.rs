@@ -51,6 +51,38 @@ enum Command {
         /// Replace a non-empty output directory (only once the new run has finished).
         #[arg(long)]
         force: bool,
+        /// Worker threads (default: `solver.threads` of the scene); not part of the scene, as
+        /// the results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Exit at once, successfully, when `--out` holds the finished run of this same scene
+        /// (a study's job run again).
+        #[arg(long)]
+        skip_finished: bool,
+    },
+    /// The FEM first-crack internal pressure of a lined scene's homogeneous lining (fenics_ref
+    /// first-crack: the smallest p at which a lining point meets the failure criterion), as JSON.
+    FirstCrack {
+        /// Built-in scene name or path to a TOML file (lined-tunnel or lined-circular case).
+        scene: String,
+        /// Override a scene key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output file (JSON, written when the FEM has finished).
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing output file.
+        #[arg(long)]
+        force: bool,
+        /// Exit at once, successfully, when `--out` holds the first crack of this same scene.
+        #[arg(long)]
+        skip_finished: bool,
+    },
+    /// The Guzeng study (cases.md): every condition with N Weibull seeds, the homogeneous lining
+    /// and the FEM first crack, as independent jobs, and its report.
+    Study {
+        #[command(subcommand)]
+        action: StudyAction,
     },
     /// Cross-check SPH against the FEniCSx reference on common probes and write a report
     /// (default cases: crack-block and lined-tunnel; `all` adds lined-circular and kirsch).
@@ -98,6 +130,52 @@ enum Command {
     },
 }
 
+/// What selects a study's jobs (the same for `jobs` and `run`).
+#[derive(clap::Args)]
+struct StudyOptions {
+    /// The study directory: its spec, jobs and report.
+    #[arg(long, default_value = "reports/study")]
+    out: PathBuf,
+    /// Weibull seeds per condition (1..=N), besides the homogeneous lining.
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Conditions: ids (base, A1, A3, A4, B1, B3, B4, C1, C3, C4, S1, S2), series (A, B, C, S) or all.
+    #[arg(long, default_value = "all")]
+    conditions: String,
+    /// Scene overrides of every job, e.g. --set domain.near_dx=0.1 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Subcommand)]
+enum StudyAction {
+    /// Print one self-contained shell command per job (for GNU parallel, xargs -P or a Slurm
+    /// array; scripts/study-slurm.sh) and write the study's spec to its directory.
+    Jobs {
+        #[command(flatten)]
+        options: StudyOptions,
+    },
+    /// Run the unfinished jobs here, some at a time, then merge.
+    Run {
+        #[command(flatten)]
+        options: StudyOptions,
+        /// Jobs at a time (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Threads of each job (default: the cores over the jobs at a time).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Build the study report from whatever jobs have finished, and say which are missing.
+    Merge {
+        /// The study directory.
+        dir: PathBuf,
+    },
+}
+
 #[derive(Subcommand)]
 enum SceneAction {
     /// Print a built-in scene's TOML (a starting point for a new scene).
@@ -136,7 +214,13 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Run { scene, out, set, quiet, force } => run(&scene, out, &set, quiet, force),
+        Command::Run { scene, out, set, quiet, force, threads, skip_finished } => {
+            run(&scene, out, &set, RunFlags { quiet, force, threads, skip_finished })
+        }
+        Command::FirstCrack { scene, set, out, force, skip_finished } => {
+            first_crack(&scene, &set, &out, force, skip_finished)
+        }
+        Command::Study { action } => study(action),
         Command::Verify { cases, dx, kernel, set, probes, out, quiet } => {
             match verify::verify_command(&cases, dx, kernel, &set, &probes, &out, quiet) {
                 Ok(run) => {
@@ -191,17 +275,48 @@ fn load_scene(name_or_path: &str, overrides: &[String]) -> Result<Scene, String>
     Scene::from_toml(&text, overrides).map_err(|e| e.to_string())
 }
 
-fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bool, force: bool) -> ExitCode {
+/// The flags of `iksph run` besides the scene and the output.
+struct RunFlags {
+    quiet: bool,
+    force: bool,
+    threads: Option<usize>,
+    skip_finished: bool,
+}
+
+/// Whether `summary.json` in `dir` is of a finished run of `scene`: Some(true) when it is,
+/// Some(false) when it is of another scene or did not finish, None when there is none.
+fn finished_run_of(dir: &std::path::Path, scene: &Scene) -> Option<bool> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let same = v["scene_toml"]
+        .as_str()
+        .and_then(|t| Scene::from_toml(t, &[]).ok())
+        .is_some_and(|s| iksph::study::jobs::scene_hash(&s) == iksph::study::jobs::scene_hash(scene));
+    Some(same && v["status"] == "complete")
+}
+
+fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], flags: RunFlags) -> ExitCode {
+    let RunFlags { quiet, force, threads, skip_finished } = flags;
     let scene = match load_scene(name_or_path, overrides) {
         Ok(s) => s,
         Err(e) => return bad_input(&e),
     };
+    let target = out.unwrap_or_else(|| PathBuf::from("reports/runs").join(&scene.name));
+    if skip_finished && finished_run_of(&target, &scene) == Some(true) {
+        println!("output: {} (finished earlier: skipped)", target.display());
+        return ExitCode::SUCCESS;
+    }
     let model = match Model::build(&scene) {
         Ok(m) => m,
         Err(e) => return bad_input(&e.to_string()),
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let (threads, thread_warning) = scene.solver.worker_threads(cores);
+    let (threads, thread_warning) = match threads {
+        Some(0) => return bad_input("--threads = 0: give at least one thread"),
+        Some(t) if t > cores => (cores, Some(format!("--threads = {t} exceeds the {cores} cores; using {cores}"))),
+        Some(t) => (t, None),
+        None => scene.solver.worker_threads(cores),
+    };
     if let Some(w) = &thread_warning {
         eprintln!("warning: {w}");
     }
@@ -209,7 +324,6 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         Ok(p) => p,
         Err(e) => return bad_input(&format!("solver.threads = {threads}: {e}")),
     };
-    let target = out.unwrap_or_else(|| PathBuf::from("reports/runs").join(&scene.name));
     let out_dir = match OutputDir::prepare(&target, force) {
         Ok(d) => d,
         Err(e @ (OutputDirError::NotEmpty(_) | OutputDirError::NoName(_))) => return bad_input(&e.to_string()),
@@ -277,7 +391,8 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
         };
         let figures = match &outcome.fracture {
             Some(f) => iksph::io::run::write_fracture_figures(&dir, p, f, failing_spacing(&sim))
-                .map_err(|e| std::io::Error::other(e.to_string())),
+                .map_err(|e| std::io::Error::other(e.to_string()))
+                .and_then(|_| iksph::io::run::write_failure_modes(&dir, p, &|i| sim.model.spacing(i))),
             None => Ok(()),
         };
         // the summary even when a snapshot or a figure could not be written; the first error,
@@ -321,6 +436,165 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], quiet: bo
             None => ExitCode::SUCCESS,
         }
     })
+}
+
+/// `iksph first-crack`: the FEM first crack of the scene's homogeneous lining, written to `out`
+/// as `{scene, scene_toml, wall_time_s, first_crack}` once the FEM has finished.
+fn first_crack(name_or_path: &str, overrides: &[String], out: &std::path::Path, force: bool, skip: bool) -> ExitCode {
+    let scene = match load_scene(name_or_path, overrides) {
+        Ok(s) => s,
+        Err(e) => return bad_input(&e),
+    };
+    match scene.case.as_ref().map(|c| c.kind_name()) {
+        Some("lined-tunnel" | "lined-circular") => {}
+        kind => {
+            return bad_input(&format!(
+                "first-crack: case.kind = {} has no lining; first-crack needs lined-tunnel or lined-circular",
+                kind.map_or("(none)".into(), |k| format!("\"{k}\""))
+            ));
+        }
+    }
+    let hash = iksph::study::jobs::scene_hash(&scene);
+    if out.exists() {
+        let same = std::fs::read_to_string(out)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| Scene::from_toml(v["scene_toml"].as_str()?, &[]).ok())
+            .is_some_and(|s| iksph::study::jobs::scene_hash(&s) == hash);
+        if skip && same {
+            println!("output: {} (finished earlier: skipped)", out.display());
+            return ExitCode::SUCCESS;
+        }
+        if !force {
+            return bad_input(&format!(
+                "--out {} exists (an earlier result); choose another file or pass --force to replace it",
+                out.display()
+            ));
+        }
+    }
+    let started = Instant::now();
+    let report = match verify::fem::first_crack(&scene) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: first-crack: {e}");
+            return ExitCode::from(verify_exit_code(&e));
+        }
+    };
+    let value = serde_json::json!({
+        "scene": scene.name,
+        "scene_toml": scene.to_toml(),
+        "wall_time_s": started.elapsed().as_secs_f64(),
+        "first_crack": report,
+    });
+    let written =
+        out.parent().filter(|p| !p.as_os_str().is_empty()).map_or(Ok(()), std::fs::create_dir_all).and_then(|_| {
+            let mut tmp = out.as_os_str().to_os_string();
+            tmp.push(".tmp");
+            let text = serde_json::to_string_pretty(&value).map_err(std::io::Error::other)?;
+            std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, out))
+        });
+    if let Err(e) = written {
+        eprintln!("error: cannot write {}: {e}", out.display());
+        return ExitCode::FAILURE;
+    }
+    println!("output: {}", out.display());
+    println!("result: {}", report["message"].as_str().unwrap_or("first crack computed"));
+    ExitCode::SUCCESS
+}
+
+/// `iksph study jobs | run | merge`.
+fn study(action: StudyAction) -> ExitCode {
+    use iksph::study::{self, StudyError, StudySpec};
+    let code = |e: &StudyError| match e {
+        StudyError::Input(_) => BAD_INPUT,
+        StudyError::Io(_) => 1,
+    };
+    let spec_of = |o: &StudyOptions| StudySpec::new(&o.conditions, o.seeds, &o.set);
+    let merged = |dir: &std::path::Path| -> ExitCode {
+        match study::merge(dir) {
+            Ok(m) => {
+                println!(
+                    "report: {} ({} of {} jobs finished)",
+                    dir.join("index.html").display(),
+                    m.report.jobs_finished,
+                    m.report.jobs
+                );
+                for (job, why) in &m.missing {
+                    println!("missing: {job}: {why}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: study merge {}: {e}", dir.display());
+                ExitCode::from(code(&e))
+            }
+        }
+    };
+    let exe = match std::env::current_exe() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot find the iksph binary: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match action {
+        StudyAction::Jobs { options } => {
+            let listed = spec_of(&options).and_then(|spec| {
+                spec.claim(&options.out)?;
+                spec.jobs()
+            });
+            match listed {
+                Ok(jobs) => {
+                    for job in jobs {
+                        println!("{}", job.command(&exe, &options.out));
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: study jobs: {e}");
+                    ExitCode::from(code(&e))
+                }
+            }
+        }
+        StudyAction::Run { options, jobs, threads, quiet } => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            if jobs == Some(0) || threads == Some(0) {
+                return bad_input("--jobs and --threads must be at least 1");
+            }
+            let parallel = jobs.unwrap_or(cores);
+            let threads = threads.unwrap_or((cores / parallel).max(1));
+            let run_options = study::runner::RunOptions { exe, parallel, threads, quiet };
+            // SIGINT / SIGTERM: no new job starts; the running ones stop after their step
+            let _ = ctrlc::set_handler(protocol::request_stop);
+            let record = spec_of(&options).and_then(|spec| study::runner::run(&spec, &options.out, &run_options));
+            let record = match record {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: study run: {e}");
+                    return ExitCode::from(code(&e));
+                }
+            };
+            println!(
+                "ran {} jobs in {:.0} s ({} skipped as finished, {} at a time, {} threads each)",
+                record.jobs_run, record.wall_time_s, record.jobs_skipped, record.parallel_jobs, record.threads_per_job
+            );
+            for (job, status) in &record.jobs_failed {
+                eprintln!(
+                    "error: job {job} stopped (exit {status}; log {})",
+                    options.out.join("logs").join(format!("{job}.log")).display()
+                );
+            }
+            let merged = merged(&options.out);
+            if protocol::stop_requested() {
+                ExitCode::from(INTERRUPTED)
+            } else if !record.jobs_failed.is_empty() {
+                ExitCode::from(SOLVER_STOPPED)
+            } else {
+                merged
+            }
+        }
+        StudyAction::Merge { dir } => merged(&dir),
+    }
 }
 
 /// Forwards to the run writer and remembers the stage running (a blow-up does not name it).

@@ -66,6 +66,35 @@ fn bad_input_is_refused_with_exit_code_2() {
     bad(&["run", "lined-tunnel", "--set", "case.lining_thickness=3.5"], &["case.lining_thickness = 3.5"]);
     bad(&["run", "kirsch", "--set", "case.radius=7"], &["case.radius = 7"]);
     bad(&["run", "no-such-scene"], &["no-such-scene"]);
+    bad(&["run", "patch-test", "--threads", "0"], &["--threads = 0"]);
+    bad(&["first-crack", "kirsch"], &["case.kind = \"kirsch\""]);
+}
+
+/// `--skip-finished` (a study's job run again): a finished run of the same scene is left as
+/// it is; a run of another scene into the same directory is refused.
+#[test]
+fn a_finished_run_of_the_same_scene_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let run = |extra: &[&str]| {
+        iksph()
+            .args(["run", "patch-test", "--quiet", "--skip-finished", "--set", "domain.dx=0.1", "--out"])
+            .arg(&out_dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&[]).status.success());
+    let stamp = || std::fs::metadata(out_dir.join("summary.json")).unwrap().modified().unwrap();
+    let first = stamp();
+    let again = run(&[]);
+    assert!(again.status.success());
+    assert!(String::from_utf8(again.stdout).unwrap().contains("finished earlier: skipped"));
+    assert_eq!(stamp(), first);
+    let other = run(&["--set", "materials.block.nu=0.3"]);
+    assert_eq!(other.status.code(), Some(2));
+    assert!(String::from_utf8(other.stderr).unwrap().contains("is not empty"));
+    assert_eq!(stamp(), first);
 }
 
 #[test]

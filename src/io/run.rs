@@ -574,6 +574,22 @@ pub fn sigma3_map(path: &Path, particles: &Particles, title: &str) -> Result<(),
     scatter_map(path, title, &points, &values, "sigma3 (MPa)", &opts)
 }
 
+/// The failure modes' names by [`crate::sph::particles::FailureMode::code`].
+pub const FAILURE_MODE_NAMES: [&str; 4] = ["intact", "tensile", "shear", "detached"];
+
+/// `failure-modes.csv` of a fracturing run: `x,y,spacing,mode` (reference position and spacing
+/// in m, the mode code of [`FAILURE_MODE_NAMES`]) of every particle that can fail, the data of
+/// the failure-mode map.
+pub fn write_failure_modes(dir: &Path, particles: &Particles, spacing: &dyn Fn(usize) -> f64) -> io::Result<()> {
+    let path = dir.join("failure-modes.csv");
+    let mut text = String::from("x,y,spacing,mode\n");
+    for i in (0..particles.len()).filter(|&i| particles.strength[i].is_some()) {
+        let [x, y] = particles.reference[i];
+        text.push_str(&format!("{x:?},{y:?},{:?},{}\n", spacing(i), particles.failure[i].code()));
+    }
+    std::fs::write(&path, text).map_err(cannot_write(&path))
+}
+
 /// The figures of a fracturing run: the failure-mode map of the particles that can
 /// fail (paper Figs. 10/12/14), drawn as squares of side `spacing` (m), and the
 /// failed-particle count against the pressure.
@@ -592,15 +608,8 @@ pub fn write_fracture_figures(
         None => format!("failure modes, {}", result.stopped_by),
     };
     let named = |path: PathBuf| move |e: PlotError| PlotError::new(format!("cannot write {}: {e}", path.display()));
-    category_map(
-        &dir.join("failure-modes.png"),
-        &title,
-        &points,
-        &classes,
-        &["intact", "tensile", "shear", "detached"],
-        &opts,
-    )
-    .map_err(named(dir.join("failure-modes.png")))?;
+    category_map(&dir.join("failure-modes.png"), &title, &points, &classes, &FAILURE_MODE_NAMES, &opts)
+        .map_err(named(dir.join("failure-modes.png")))?;
     if !result.curve.is_empty() {
         let xs: Vec<f64> = result.curve.iter().map(|c| c.0 / 1e6).collect();
         let ys: Vec<f64> = result.curve.iter().map(|c| c.1 as f64).collect();

@@ -54,6 +54,9 @@ pub enum SeriesStyle {
     Points,
     /// Line and markers.
     LinePoints,
+    /// Dashed line in the colour of the nearest series before it that is not dashed (its
+    /// spread, e.g. the minimum and the maximum over seeds beside the mean).
+    Dashed,
 }
 
 /// One named x–y data series. Its colour is taken from a fixed palette by
@@ -203,6 +206,60 @@ pub fn category_map(
 ) -> Result<(), PlotError> {
     let plan = CategoryPlan::new(title, points, classes, class_names, opts)?;
     save(path, &plan)
+}
+
+/// One map of [`category_maps`].
+#[derive(Debug, Clone, Copy)]
+pub struct CategoryPanel<'a> {
+    /// The panel's title.
+    pub title: &'a str,
+    /// The points.
+    pub points: &'a [[f64; 2]],
+    /// Their classes.
+    pub classes: &'a [u8],
+}
+
+/// Category maps side by side in one figure under `title` (e.g. the failure modes of the
+/// conditions of one series), every panel drawn as by [`category_map`] with the same class names.
+pub fn category_maps(
+    path: &Path,
+    title: &str,
+    panels: &[CategoryPanel],
+    class_names: &[&str],
+    opts: &MapOptions,
+) -> Result<(), PlotError> {
+    let plans = panels
+        .iter()
+        .map(|p| CategoryPlan::new(p.title, p.points, p.classes, class_names, opts))
+        .collect::<Result<Vec<_>, _>>()?;
+    if plans.is_empty() {
+        return Err(PlotError::new(format!("\"{title}\": no panels to plot")));
+    }
+    save(path, &PanelRow { title: title.to_string(), plans })
+}
+
+/// Plots side by side under one title.
+struct PanelRow<P> {
+    title: String,
+    plans: Vec<P>,
+}
+
+impl<P: Plot> Plot for PanelRow<P> {
+    fn size(&self) -> (u32, u32) {
+        let w = self.plans.iter().map(|p| p.size().0).sum();
+        let h = self.plans.iter().map(|p| p.size().1).max().unwrap_or(0);
+        (w, h + TITLE_H)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
+        let mut rest = titled_canvas(root, &self.title)?;
+        for plan in &self.plans {
+            let (panel, right) = rest.split_horizontally(plan.size().0);
+            plan.draw(&panel)?;
+            rest = right;
+        }
+        Ok(())
+    }
 }
 
 /// A simple x–y line plot with linear axes (e.g. pressure against
@@ -507,7 +564,18 @@ impl Clean {
 }
 
 fn clean_all(series: &[Series], first_colour: usize, log: bool) -> Result<Vec<Clean>, PlotError> {
-    series.iter().enumerate().map(|(i, s)| Clean::new(s, series_colour(first_colour + i), log)).collect()
+    // a dashed series shares the colour of the series it accompanies
+    let mut colour = first_colour;
+    series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            if s.style != SeriesStyle::Dashed || i == 0 {
+                colour = first_colour + series[..i].iter().filter(|t| t.style != SeriesStyle::Dashed).count();
+            }
+            Clean::new(s, series_colour(colour), log)
+        })
+        .collect()
 }
 
 /// Min and max of the finite values of an iterator.
@@ -549,6 +617,16 @@ where
     let colour = s.colour;
     let line = ShapeStyle::from(colour).stroke_width(LINE_W);
     let fill = ShapeStyle::from(colour).filled();
+    if s.style == SeriesStyle::Dashed {
+        for run in &s.runs {
+            let anno = chart.draw_series(DashedLineSeries::new(run.clone(), 8, 5, line)).map_err(de)?;
+            if run == &s.runs[0] && !label.is_empty() {
+                anno.label(label);
+                anno.legend(move |(x, y)| PathElement::new(vec![(x - 12, y), (x - 3, y)], line));
+            }
+        }
+        return Ok(());
+    }
     let show_line = matches!(s.style, SeriesStyle::Line | SeriesStyle::LinePoints);
     let show_points = matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints);
     let mut labelled = false;
@@ -1541,6 +1619,44 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("cat.png");
         category_map(&p, "modes", &pts, &classes, &["intact", "tensile", "shear"], &opts).unwrap();
+        check_png(&p);
+    }
+
+    #[test]
+    fn category_panels_sit_side_by_side_under_one_title() {
+        let pts = grid(8);
+        let classes: Vec<u8> = pts.iter().map(|p| u8::from(p[0] < 0.5)).collect();
+        let opts = MapOptions { marker_size: 1.0 / 8.0, ..Default::default() };
+        let plan = |t| CategoryPlan::new(t, &pts, &classes, &["intact", "tensile"], &opts).unwrap();
+        let one = plan("a");
+        let row = PanelRow { title: "two".into(), plans: vec![plan("a"), plan("b")] };
+        assert_eq!(row.size(), (2 * one.size().0, one.size().1 + TITLE_H));
+        let (buf, (w, _)) = render_to_buffer(&row).unwrap();
+        assert!(title_ink(&buf, w) > 0);
+        assert!(has_colour_near(&buf, category_colour(1), 0));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("row.png");
+        let panels = [CategoryPanel { title: "a", points: &pts, classes: &classes }; 2];
+        category_maps(&p, "two", &panels, &["intact", "tensile"], &opts).unwrap();
+        check_png(&p);
+        assert!(category_maps(&p, "none", &[], &["intact"], &opts).is_err());
+    }
+
+    #[test]
+    fn a_dashed_series_takes_the_colour_of_the_series_it_accompanies() {
+        let x = [0.0, 1.0];
+        let s = [
+            Series::line("a", &x, &x),
+            Series::new("", &x, &x, SeriesStyle::Dashed),
+            Series::line("b", &x, &x),
+            Series::new("b min / max", &x, &x, SeriesStyle::Dashed),
+        ];
+        let clean = clean_all(&s, 0, false).unwrap();
+        let colours: Vec<RGBColor> = clean.iter().map(|c| c.colour).collect();
+        assert_eq!(colours, vec![series_colour(0), series_colour(0), series_colour(1), series_colour(1)]);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("dashed.png");
+        xy_lines(&p, "dashed", "x", "y", &s).unwrap();
         check_png(&p);
     }
 

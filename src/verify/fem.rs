@@ -107,6 +107,36 @@ pub fn solve_fem(scene: &Scene, points: &[(String, [f64; 2])], dir: &Path) -> Re
     Ok(FemSolution { values, meta, wall_s })
 }
 
+/// The FEM first crack of the homogeneous lining of `scene` (`python -m fenics_ref first-crack`):
+/// its JSON report (cases.md: the smallest p at which a lining point meets the criterion).
+pub fn first_crack(scene: &Scene) -> Result<Value, VerifyError> {
+    let py = python()?;
+    let dir = std::env::temp_dir().join(format!("iksph-first-crack-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    let case_path = dir.join("case.json");
+    let written = case_json::write_case_json(scene, None, &case_path).map_err(VerifyError::Input);
+    let result = written.and_then(|_| {
+        Command::new(&py)
+            .args(["-m", "fenics_ref", "first-crack", "--case"])
+            .arg(&case_path)
+            .current_dir(repo_root())
+            .output()
+            .map_err(|e| VerifyError::Fem(format!("cannot start {}: {e}", py.display())))
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    let result = result?;
+    if !result.status.success() {
+        return Err(VerifyError::Fem(format!(
+            "{} -m fenics_ref first-crack failed ({}): {}",
+            py.display(),
+            result.status,
+            String::from_utf8_lossy(&result.stderr).trim()
+        )));
+    }
+    serde_json::from_slice(&result.stdout)
+        .map_err(|e| VerifyError::Fem(format!("fenics_ref first-crack printed no JSON report: {e}")))
+}
+
 /// Writes the `id,x,y` point file the FEM reads (coordinates in Rust's shortest round-trip form).
 fn write_points(path: &Path, points: &[(String, [f64; 2])]) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_path(path)?;
