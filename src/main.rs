@@ -1,4 +1,5 @@
-//! The `iksph` command line: list and show the built-in scenes, run a scene.
+//! The `iksph` command line: list and show the built-in scenes, run a scene, the FEM first crack, the
+//! harness (verify, converge) and the Guzeng study.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -288,11 +289,7 @@ struct RunFlags {
 fn finished_run_of(dir: &std::path::Path, scene: &Scene) -> Option<bool> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let same = v["scene_toml"]
-        .as_str()
-        .and_then(|t| Scene::from_toml(t, &[]).ok())
-        .is_some_and(|s| iksph::study::jobs::scene_hash(&s) == iksph::study::jobs::scene_hash(scene));
-    Some(same && v["status"] == "complete")
+    Some(iksph::study::jobs::is_output_of(&v, scene) && v["status"] == "complete")
 }
 
 fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], flags: RunFlags) -> ExitCode {
@@ -454,13 +451,11 @@ fn first_crack(name_or_path: &str, overrides: &[String], out: &std::path::Path, 
             ));
         }
     }
-    let hash = iksph::study::jobs::scene_hash(&scene);
     if out.exists() {
         let same = std::fs::read_to_string(out)
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|v| Scene::from_toml(v["scene_toml"].as_str()?, &[]).ok())
-            .is_some_and(|s| iksph::study::jobs::scene_hash(&s) == hash);
+            .is_some_and(|v| iksph::study::jobs::is_output_of(&v, &scene));
         if skip && same {
             println!("output: {} (finished earlier: skipped)", out.display());
             return ExitCode::SUCCESS;

@@ -714,8 +714,19 @@ impl Simulation {
         if !self.model.boundary.restrains_rigid_motion() && self.model.scene.solver.mode == Mode::Dynamic {
             return "a load without support in a dynamic run: no edge in [boundary] is a roller or fixed".into();
         }
-        self.suspect_setting().or_else(|| self.unsupported_failures()).unwrap_or_else(|| {
-            format!("an unstable time step: lower solver.cfl = {}", setting_value(self.model.scene.solver.cfl))
+        let failed = self.model.particles.failure.iter().filter(|f| **f != FailureMode::None).count();
+        self.suspect_setting().or_else(|| self.unsupported_failures()).unwrap_or_else(|| match failed {
+            // a Newton step, not a time step: K was near-singular
+            _ if !self.model.scene.solver.direct() => {
+                format!("an unstable time step: lower solver.cfl = {}", setting_value(self.model.scene.solver.cfl))
+            }
+            0 => {
+                "a near-singular stiffness in the direct solve (a mechanism); try solver.method = \"relaxation\"".into()
+            }
+            n => format!(
+                "a near-singular stiffness in the direct solve after {n} failures (failed particles that nearly cut \
+                 a piece loose or leave a mechanism); try solver.method = \"relaxation\""
+            ),
         })
     }
 

@@ -219,6 +219,15 @@ pub fn scene_hash(scene: &Scene) -> u64 {
     scene.to_toml().bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
+/// Whether a job output's JSON (`summary.json`, a first-crack file) records `scene` as its
+/// `scene_toml`.
+pub fn is_output_of(output: &serde_json::Value, scene: &Scene) -> bool {
+    output["scene_toml"]
+        .as_str()
+        .and_then(|t| Scene::from_toml(t, &[]).ok())
+        .is_some_and(|s| scene_hash(&s) == scene_hash(scene))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

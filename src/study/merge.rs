@@ -87,7 +87,7 @@ pub fn read_jobs(spec: &StudySpec, dir: &Path) -> Result<Vec<JobState>, StudyErr
                 let log = dir.join("logs").join(format!("{}.log", job.name));
                 let missing = Some(stopped_reason(&path).unwrap_or_else(|| {
                     if log.exists() {
-                        format!("started but did not finish (see {})", log.display())
+                        format!("not finished: running, or stopped (see {})", log.display())
                     } else {
                         "not run".to_string()
                     }
