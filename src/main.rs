@@ -481,15 +481,15 @@ fn first_crack(name_or_path: &str, overrides: &[String], out: &std::path::Path, 
         "wall_time_s": started.elapsed().as_secs_f64(),
         "first_crack": report,
     });
-    let written =
-        out.parent().filter(|p| !p.as_os_str().is_empty()).map_or(Ok(()), std::fs::create_dir_all).and_then(|_| {
-            let mut tmp = out.as_os_str().to_os_string();
-            tmp.push(".tmp");
-            let text = serde_json::to_string_pretty(&value).map_err(std::io::Error::other)?;
-            std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, out))
-        });
+    let text = serde_json::to_string_pretty(&value).expect("a JSON value serialises");
+    let written = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or(Ok(()), std::fs::create_dir_all)
+        .map_err(iksph::io::run::cannot_write(out))
+        .and_then(|_| iksph::io::run::write_atomically(out, &text));
     if let Err(e) = written {
-        eprintln!("error: cannot write {}: {e}", out.display());
+        eprintln!("error: {e}");
         return ExitCode::FAILURE;
     }
     println!("output: {}", out.display());

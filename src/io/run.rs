@@ -626,17 +626,24 @@ pub fn write_fracture_figures(
     Ok(())
 }
 
-/// Writes `summary.json` atomically (through `summary.json.tmp`, which a failure removes); the
-/// error names `summary.json`.
-pub fn write_summary(dir: &Path, summary: &RunSummary) -> io::Result<()> {
-    let path = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(summary).map_err(io::Error::other).map_err(cannot_write(&path))?;
-    let tmp = dir.join("summary.json.tmp");
-    let result = std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, &path));
+/// Writes `text` to `path` atomically: through `PATH.tmp`, renamed when written and removed on a
+/// failure, so `path` holds the old or the new text, never a part; the error names `path`.
+pub fn write_atomically(path: &Path, text: &str) -> io::Result<()> {
+    let mut tmp = path.as_os_str().to_os_string();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let result = std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(cannot_write(&path))
+    result.map_err(cannot_write(path))
+}
+
+/// Writes `summary.json` atomically ([`write_atomically`]); the error names `summary.json`.
+pub fn write_summary(dir: &Path, summary: &RunSummary) -> io::Result<()> {
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(summary).map_err(io::Error::other).map_err(cannot_write(&path))?;
+    write_atomically(&path, &text)
 }
 
 /// The error of writing the file `path`, naming it: "cannot write PATH: REASON" (same kind).

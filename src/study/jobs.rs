@@ -105,8 +105,7 @@ impl StudySpec {
         }
         std::fs::create_dir_all(dir).map_err(|e| StudyError::io(dir, e))?;
         let text = toml::to_string(self).expect("a study spec serialises to TOML");
-        let tmp = dir.join(format!("{SPEC_FILE}.tmp"));
-        std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, &path)).map_err(|e| StudyError::io(&path, e))
+        crate::io::run::write_atomically(&path, &text).map_err(|e| StudyError::Io(e.to_string()))
     }
 }
 

@@ -122,13 +122,7 @@ pub fn write(
 }
 
 fn write_atomically(path: &Path, text: &str) -> Result<(), StudyError> {
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, path)).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        StudyError::io(path, e)
-    })
+    crate::io::run::write_atomically(path, text).map_err(|e| StudyError::Io(e.to_string()))
 }
 
 fn mpa(p: f64) -> String {
@@ -265,9 +259,6 @@ fn figures(dir: &Path, report: &StudyReport) -> Result<Vec<(String, String)>, St
     let plot_err = |e: plot::PlotError| StudyError::Io(e.to_string());
     for series in Series::ALL {
         let m = members(series, conditions);
-        if m.iter().all(|(_, _, c)| c.is_none()) {
-            continue;
-        }
         let Some(base) = m.iter().find_map(|(_, _, c)| *c) else { continue };
         let x: Vec<f64> = m.iter().map(|(x, _, _)| *x).collect();
         let cs: Vec<Option<&ConditionResult>> = m.iter().map(|(_, _, c)| *c).collect();

@@ -1,6 +1,7 @@
 //! The FEniCSx reference: its Python interpreter, the `fenics_ref solve` subprocess and its CSV output.
 
 use std::collections::HashMap;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -81,25 +82,16 @@ pub fn solve_fem(scene: &Scene, points: &[(String, [f64; 2])], dir: &Path) -> Re
     write_points(&probe_path, points).map_err(csv_err(&probe_path))?;
     let out = dir.join("fem.csv");
     let started = Instant::now();
-    let result = Command::new(&py)
-        .args(["-m", "fenics_ref", "solve", "--case"])
-        .arg(&case_path)
-        .arg("--probes")
-        .arg(&probe_path)
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo_root())
-        .output()
-        .map_err(|e| VerifyError::Fem(format!("cannot start {}: {e}", py.display())))?;
+    let args = [
+        OsStr::new("--case"),
+        case_path.as_os_str(),
+        OsStr::new("--probes"),
+        probe_path.as_os_str(),
+        OsStr::new("--out"),
+        out.as_os_str(),
+    ];
+    fenics_ref(&py, "solve", &args)?;
     let wall_s = started.elapsed().as_secs_f64();
-    if !result.status.success() {
-        return Err(VerifyError::Fem(format!(
-            "{} -m fenics_ref solve failed ({}): {}",
-            py.display(),
-            result.status,
-            String::from_utf8_lossy(&result.stderr).trim()
-        )));
-    }
     let values = read_fem_csv(&out).map_err(VerifyError::Fem)?;
     let meta_path = out.with_extension("json");
     let meta: Value =
@@ -115,26 +107,30 @@ pub fn first_crack(scene: &Scene) -> Result<Value, VerifyError> {
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let case_path = dir.join("case.json");
     let written = case_json::write_case_json(scene, None, &case_path).map_err(VerifyError::Input);
-    let result = written.and_then(|_| {
-        Command::new(&py)
-            .args(["-m", "fenics_ref", "first-crack", "--case"])
-            .arg(&case_path)
-            .current_dir(repo_root())
-            .output()
-            .map_err(|e| VerifyError::Fem(format!("cannot start {}: {e}", py.display())))
-    });
+    let stdout = written.and_then(|_| fenics_ref(&py, "first-crack", &["--case".as_ref(), case_path.as_os_str()]));
     let _ = std::fs::remove_dir_all(&dir);
-    let result = result?;
+    serde_json::from_slice(&stdout?)
+        .map_err(|e| VerifyError::Fem(format!("fenics_ref first-crack printed no JSON report: {e}")))
+}
+
+/// Runs `python -m fenics_ref SUBCOMMAND ARGS` in the repository root; its stdout, or the error
+/// with its stderr.
+fn fenics_ref(py: &Path, subcommand: &str, args: &[&OsStr]) -> Result<Vec<u8>, VerifyError> {
+    let result = Command::new(py)
+        .args(["-m", "fenics_ref", subcommand])
+        .args(args)
+        .current_dir(repo_root())
+        .output()
+        .map_err(|e| VerifyError::Fem(format!("cannot start {}: {e}", py.display())))?;
     if !result.status.success() {
         return Err(VerifyError::Fem(format!(
-            "{} -m fenics_ref first-crack failed ({}): {}",
+            "{} -m fenics_ref {subcommand} failed ({}): {}",
             py.display(),
             result.status,
             String::from_utf8_lossy(&result.stderr).trim()
         )));
     }
-    serde_json::from_slice(&result.stdout)
-        .map_err(|e| VerifyError::Fem(format!("fenics_ref first-crack printed no JSON report: {e}")))
+    Ok(result.stdout)
 }
 
 /// Writes the `id,x,y` point file the FEM reads (coordinates in Rust's shortest round-trip form).
