@@ -638,7 +638,13 @@ fn fracture_line(f: &FractureResult) -> String {
         (None, None) => format!("no failure through (stopped: {})", f.stopped_by),
     };
     let protocol = if dp > 0.0 { format!("Δp {} MPa", mpa(dp)) } else { "pressure by events".to_string() };
-    format!("{initiation}{first}; {failure}; {protocol}")
+    let by_energy = f.failures.iter().filter(|r| r.criterion == "energy").count();
+    let growth = if f.growth == "energy" {
+        format!("; growth by energy ({by_energy} of {} failures)", f.failures.len())
+    } else {
+        String::new()
+    };
+    format!("{initiation}{first}; {failure}; {protocol}{growth}")
 }
 
 /// The second line of `iksph run`'s result: per-stage residuals, the fracture
@@ -710,6 +716,7 @@ mod tests {
     fn fracture() -> FractureResult {
         FractureResult {
             protocol: "increments",
+            growth: "strength",
             pressure_step: 0.05e6,
             initiation_pressure: Some(1.25e6),
             initiation_at_first_increment: false,
@@ -717,6 +724,8 @@ mod tests {
                 particle: 7,
                 position: [0.5, 3.25],
                 mode: "tensile",
+                criterion: "strength",
+                release_rate: None,
                 stage: "pressurization".into(),
                 pressure: 1.25e6,
                 zone: Some(LiningZone::ArchFoot),
@@ -760,6 +769,11 @@ mod tests {
             result_line(&[], Some(&e), None),
             "initiation 1.231 MPa, first failure tensile in the arch-foot at (0.50, 3.25) m; failure 1.6 MPa; pressure by events"
         );
+        // with energy growth: how many failures the fracture energy governed
+        e.growth = "energy";
+        let first = e.first_failure.clone().unwrap();
+        e.failures = vec![first.clone(), FailureRecord { criterion: "energy", release_rate: Some(140.0), ..first }];
+        assert!(result_line(&[], Some(&e), None).ends_with("pressure by events; growth by energy (1 of 2 failures)"));
     }
 
     #[test]

@@ -103,6 +103,21 @@ fn a_pressure_step_that_needs_too_many_increments_is_refused() {
 }
 
 #[test]
+fn energy_growth_without_its_requirements_is_refused() {
+    let fracture = "crack-block-fracture";
+    assert_refused(
+        fracture,
+        &["materials.block.fracture_energy=0"],
+        &["materials.block.fracture_energy = 0", "positive"],
+    );
+    assert_refused(fracture, &["materials.block.fracture_energy=-1"], &["materials.block.fracture_energy = -1"]);
+    assert_refused(fracture, &["solver.method=\"relaxation\""], &["fracture.growth = \"energy\"", "solver.method"]);
+    assert_refused(fracture, &["fracture.protocol=\"increments\""], &["fracture.growth = \"energy\"", "events"]);
+    assert_refused(fracture, &["fracture.release_radius=2"], &["fracture.release_radius = 2", "at least 3"]);
+    assert_refused(fracture, &["fracture.growth=\"fast\""], &["fracture.growth", "fast"]);
+}
+
+#[test]
 fn messages_name_the_key_path_the_value_and_the_line() {
     assert_refused("patch-test", &["materials.block.E=abc"], &["materials.block.E (from --set)", "\"abc\""]);
     assert_refused("patch-test", &["materials.block.E=1e400"], &["materials.block.E = 1e400", "not a finite number"]);

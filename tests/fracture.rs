@@ -9,6 +9,8 @@
 //!    seed → another field with the same statistics.
 //! 3. The homogeneous lining's initiation pressure against the FEM first-crack pressure.
 
+mod common;
+
 use iksph::config::Scene;
 use iksph::config::builtin::scene_text;
 use iksph::model::Model;
@@ -53,8 +55,9 @@ fn result(run: &Finished) -> &FractureResult {
     &run.fracture
 }
 
-/// The crack block at dx = 0.02 m (a = 5 dx), residual 1e-3: 2500 particles.
-const CRACK_BLOCK: [&str; 2] = ["domain.dx=0.02", "solver.tolerance=1e-3"];
+/// The crack block at dx = 0.02 m (a = 5 dx), residual 1e-3: 2500 particles, with the paper's
+/// strength criterion alone (the fracture energy has its own suite, `tests/fracture_energy.rs`).
+const CRACK_BLOCK: [&str; 3] = ["domain.dx=0.02", "solver.tolerance=1e-3", "fracture.growth=\"strength\""];
 
 /// The crack-growth checks of one run of the pressurized crack block: the first failure at a
 /// tip, every failure tensile, outside the tips, on the crack line, as many left as right,
@@ -194,16 +197,8 @@ fn fem_first_crack(scene: &Scene) -> Option<(f64, String, String)> {
 /// inside the inner face, where the hoop tension is smaller: first order in near_dx).
 #[test]
 fn homogeneous_lining_initiation_pressure_against_the_fem_first_crack() {
-    let overrides = [
-        "domain.width=30.0",
-        "domain.height=30.0",
-        "domain.dx=0.3",
-        "materials.lining.weibull_shape=inf",
-        "fracture.pressure_start=1.0e6",
-        "fracture.max_failed=1",
-    ];
     let scene_at = |near: &str| {
-        let mut o = overrides.to_vec();
+        let mut o = common::HOMOGENEOUS_LINING_30M.to_vec();
         o.push(near);
         scene("lined-tunnel-fracture", &o)
     };
@@ -250,6 +245,7 @@ fn paper_step_schedule_runs_fixed_stage_lengths() {
         "domain.dx=0.4",
         "domain.layout=\"lattice\"",
         "solver.mode=paper-steps",
+        "fracture.growth=\"strength\"",
         "materials.lining.weibull_shape=inf",
         "case.internal_pressure=3.0e6",
     ];
@@ -294,7 +290,12 @@ fn rigid_part(sim: &Simulation) -> ([f64; 2], f64) {
 fn a_model_loaded_only_by_tractions_does_not_drift() {
     let mut means = Vec::new();
     for method in ["direct", "relaxation"] {
-        let set = [format!("solver.method=\"{method}\""), "domain.dx=0.05".into(), "fracture.max_failed=16".into()];
+        let set = [
+            format!("solver.method=\"{method}\""),
+            "domain.dx=0.05".into(),
+            "fracture.max_failed=16".into(),
+            "fracture.growth=\"strength\"".into(),
+        ];
         let set: Vec<&str> = set.iter().map(String::as_str).collect();
         let done = run_scene(&scene("crack-block-fracture", &set));
         let (mean, rotation) = rigid_part(&done.sim);
@@ -327,19 +328,23 @@ fn a_model_loaded_only_by_tractions_does_not_drift() {
 }
 
 /// When the crack reaches both edges of the unsupported block (dx 0.05: the 17th failure), its
-/// halves are cut loose: both methods stop (the relaxation with a blow-up, the direct solve with
-/// stalled Newton iterations), and the message names the failures in a model without support
-/// rather than the time step.
+/// halves are cut loose: both methods stop (the relaxation with a blow-up; the direct solve
+/// finds the piece as a body of its own that nothing holds, since pairs through the crack tips
+/// are cut alike on both sides, and before that stalled in its Newton iterations), and the
+/// message names the failures in a model without support rather than the time step.
 #[test]
 fn a_block_cut_loose_by_its_crack_names_the_missing_support() {
     for method in ["direct", "relaxation"] {
-        let set = [format!("solver.method=\"{method}\""), "domain.dx=0.05".into()];
+        let set =
+            [format!("solver.method=\"{method}\""), "domain.dx=0.05".into(), "fracture.growth=\"strength\"".into()];
         let set: Vec<&str> = set.iter().map(String::as_str).collect();
         let mut sim = Simulation::new(Model::build(&scene("crack-block-fracture", &set)).unwrap());
         let outcome = protocol::run(&mut sim, &mut Silent);
         let e = outcome.error.expect("the cut block cannot be solved").to_string();
         println!("crack block {method}: {e}");
-        assert!(e.contains("failed particles may have cut a piece loose") && e.contains("no support"), "{method}: {e}");
+        let names_the_piece =
+            e.contains("failed particles may have cut a piece loose") || e.contains("a piece cut off by failures");
+        assert!(names_the_piece && e.contains("no support"), "{method}: {e}");
         assert!(!e.contains("solver.cfl"), "{method}: {e}");
     }
 }

@@ -112,3 +112,32 @@ fn rigid_motions_cost_nothing_on_a_model_without_supports() {
     let u: Vec<[f64; 2]> = (0..p.len()).map(|i| if solid(i) { [x[i][0], 0.0] } else { [0.0; 2] }).collect();
     assert!(norm(&k.apply(&u)) > 1e-3 * scale * norm(&u));
 }
+
+/// The rows of a patch (`Simulation::stiffness_rows`, the release of a trial failure) are the
+/// rows of the whole K, with only the intermediate rows the patch reaches computed; the rows
+/// outside it are empty.
+#[test]
+fn patch_rows_are_the_rows_of_the_whole_stiffness() {
+    for (name, overrides, stage) in CASES {
+        let sim = at_stage(name, overrides, stage);
+        let p = &sim.model.particles;
+        let whole = sim.stiffness();
+        let centre = p.reference[(0..p.len()).find(|&i| p.phase[i] == Phase::Solid).unwrap()];
+        let reach = 6.0 * sim.model.spacing(0);
+        let rows: Vec<bool> = (0..p.len())
+            .map(|i| {
+                let x = p.reference[i];
+                p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
+            })
+            .collect();
+        let patch = sim.stiffness_rows(&rows);
+        for (i, &in_patch) in rows.iter().enumerate() {
+            let got: Vec<_> = patch.row(i).collect();
+            if in_patch {
+                assert_eq!(got, whole.row(i).collect::<Vec<_>>(), "{name} {overrides:?}: row {i}");
+            } else {
+                assert!(got.is_empty(), "{name}: row {i} outside the patch");
+            }
+        }
+    }
+}

@@ -84,7 +84,7 @@ pub fn exact_stress(scene: &Scene, radius: f64, far_field: [f64; 2], internal_pr
     let solution =
         Kirsch { centre: [0.0, 0.0], radius, far_sxx: far_field[0], far_syy: far_field[1], internal_pressure };
     let nu = scene.materials["rock"].nu;
-    Box::new(move |p: [f64; 2]| {
+    std::sync::Arc::new(move |p: [f64; 2]| {
         let s = solution.stress(p);
         Stress::new(s.sxx, s.syy, s.sxy, nu * (s.sxx + s.syy))
     })

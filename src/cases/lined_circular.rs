@@ -171,7 +171,7 @@ pub fn exact_stress(
         internal_pressure,
     };
     let (nu_r, nu_c, b) = (rock.nu, lining.nu, excavation_radius);
-    Box::new(move |p: [f64; 2]| {
+    std::sync::Arc::new(move |p: [f64; 2]| {
         let nu = if p[0].hypot(p[1]) < b { nu_c } else { nu_r };
         match solution.stress(p) {
             Some(s) => Stress::new(s.sxx, s.syy, s.sxy, nu * (s.sxx + s.syy)),

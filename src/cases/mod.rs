@@ -36,7 +36,7 @@ pub struct CaseSetup {
 }
 
 /// An exact stress field: the stress at a point.
-pub type ExactStress = Box<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
+pub type ExactStress = std::sync::Arc<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
 
 impl CaseSpec {
     /// In-situ stress σ0 = diag(σ_h, σ_v) of the lined tunnel (cases.md), σ_v = −ρ g d.

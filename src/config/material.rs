@@ -58,6 +58,10 @@ pub struct MaterialSpec {
     /// Whether the material can fail at all (cases.md: rock is elastic and never fails).
     #[serde(default)]
     pub can_fail: bool,
+    /// Fracture energy G_F (J/m², plane strain per unit thickness): what crack growth must
+    /// release per unit crack area with `fracture.growth = "energy"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture_energy: Option<f64>,
     /// Equation-of-state parameters.
     #[serde(default)]
     pub eos: EosParameters,
@@ -76,7 +80,11 @@ impl MaterialSpec {
         if !(self.rho.is_finite() && self.rho > 0.0) {
             return Err(format!("{} = {} must be positive", key("rho"), self.rho));
         }
-        for (k, v) in [("cohesion", self.cohesion), ("tensile_strength", self.tensile_strength)] {
+        for (k, v) in [
+            ("cohesion", self.cohesion),
+            ("tensile_strength", self.tensile_strength),
+            ("fracture_energy", self.fracture_energy),
+        ] {
             if let Some(v) = v
                 && !(v.is_finite() && v >= 0.0)
             {
@@ -119,6 +127,7 @@ pub(crate) mod tests {
             tensile_strength: None,
             weibull_shape: None,
             can_fail: false,
+            fracture_energy: None,
             eos: EosParameters::default(),
         }
     }

@@ -75,6 +75,48 @@ pub struct FractureSpec {
     /// state's linear response to the pressure, one most critical particle at a time) or
     /// "increments" (p_start + k Δp, every violator failing at once).
     pub protocol: PressureProtocol,
+    /// What a particle at a crack front must meet to fail: "strength" (the paper's criterion
+    /// alone) or "energy" (the strength criterion and a release of at least G_F per unit
+    /// crack area, `crate::protocol::energy`; cases.md 'Fracture energy').
+    #[serde(skip_serializing_if = "CrackGrowth::is_strength")]
+    pub growth: CrackGrowth,
+    /// With `growth = "energy"`: the radius, in the candidate's particle spacings, of the
+    /// patch on which the release of a trial failure is solved with the rest of the model
+    /// held; 0 solves it on the whole model (exact for the discretisation, one factorisation
+    /// per trial).
+    pub release_radius: f64,
+    /// Whether a failed particle cuts the pairs of solids that run through it (a cracking
+    /// particle, `crate::sph::Simulation`'s pair cuts), so its two sides separate; the default
+    /// is on with `growth = "energy"`, whose release is that of a crack extension, and off with
+    /// `growth = "strength"` (the paper: a failed particle only stops interacting).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub opaque_failures: Option<bool>,
+}
+
+/// What governs the growth of a crack from its tips (`fracture.growth`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CrackGrowth {
+    /// The strength criterion of paper eqs. 12–13 everywhere.
+    #[default]
+    Strength,
+    /// At a crack front the strength criterion and the fracture energy together (coupled
+    /// criterion); initiation away from cracks by strength.
+    Energy,
+}
+
+impl CrackGrowth {
+    fn is_strength(&self) -> bool {
+        *self == CrackGrowth::Strength
+    }
+
+    /// The name in scenes and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            CrackGrowth::Strength => "strength",
+            CrackGrowth::Energy => "energy",
+        }
+    }
 }
 
 /// How a fracturing run raises the internal water pressure.
@@ -99,14 +141,26 @@ impl Default for FractureSpec {
             max_failed: 0,
             max_rounds: 200,
             protocol: PressureProtocol::Events,
+            growth: CrackGrowth::Strength,
+            release_radius: DEFAULT_RELEASE_RADIUS,
+            opaque_failures: None,
         }
     }
 }
+
+/// Default `fracture.release_radius` (particle spacings).
+pub const DEFAULT_RELEASE_RADIUS: f64 = 20.0;
 
 /// Most pressure increments a fracturing run may take from p_start to p_max.
 pub const MAX_PRESSURE_INCREMENTS: u32 = 10_000;
 
 impl FractureSpec {
+    /// Whether failed particles cut the pairs through them (`opaque_failures`, by default with
+    /// energy growth).
+    pub fn opaque_failures(&self) -> bool {
+        self.opaque_failures.unwrap_or(self.growth == CrackGrowth::Energy)
+    }
+
     /// d_t for spacing dx.
     pub fn search_radius(&self, dx: f64) -> f64 {
         if self.water_search_radius > 0.0 { self.water_search_radius } else { 2.5 * dx }
@@ -139,6 +193,12 @@ impl FractureSpec {
         }
         if self.max_rounds == 0 {
             return Err("fracture.max_rounds = 0 must be positive".into());
+        }
+        if !(self.release_radius == 0.0 || (self.release_radius.is_finite() && self.release_radius >= 3.0)) {
+            return Err(format!(
+                "fracture.release_radius = {} must be 0 (the whole model) or at least 3 particle spacings",
+                self.release_radius
+            ));
         }
         Ok(())
     }
@@ -630,6 +690,25 @@ impl Scene {
         }
         for (name, m) in &self.materials {
             m.validate(name).map_err(e)?;
+        }
+        if let Some(f) = self.fracture.as_ref().filter(|f| f.growth == CrackGrowth::Energy) {
+            if !self.solver.direct() {
+                return Err(e(format!(
+                    "fracture.growth = \"energy\" measures each release with the direct solve: it needs solver.method = \"direct\" and solver.mode = \"quasi-static\" (got {:?}, {:?})",
+                    self.solver.method, self.solver.mode
+                )));
+            }
+            if f.protocol != PressureProtocol::Events {
+                return Err(e("fracture.growth = \"energy\" needs fracture.protocol = \"events\"".into()));
+            }
+            for (name, m) in self.materials.iter().filter(|(_, m)| m.can_fail) {
+                if !m.fracture_energy.is_some_and(|g| g > 0.0) {
+                    return Err(e(format!(
+                        "materials.{name}.fracture_energy = {} must be positive with fracture.growth = \"energy\" (J/m²; cases.md 'Fracture energy')",
+                        m.fracture_energy.map_or("(missing)".to_string(), |g| g.to_string())
+                    )));
+                }
+            }
         }
         match &self.case {
             Some(case) => {

@@ -3,18 +3,23 @@
 use super::distance;
 
 /// Whether segment p→q crosses segment a→b (proper crossing or touching, collinear overlap included); used to cut SPH interactions across a crack.
+/// Touching is decided to 1e-12 of the segments' lengths, not by the sign of rounding: a pair whose segment runs through
+/// a crack's tip is cut whichever side of the model it is on, so mirror-image pairs are treated alike.
 pub fn segments_cross(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
-    let d1 = orientation(a, b, p);
-    let d2 = orientation(a, b, q);
-    let d3 = orientation(p, q, a);
-    let d4 = orientation(p, q, b);
+    let scale = distance(p, q) + distance(a, b);
+    let tolerance = 1e-12 * scale;
+    let side = |u: [f64; 2], v: [f64; 2], c: [f64; 2]| {
+        let o = orientation(u, v, c);
+        if o.abs() <= tolerance * scale { 0.0 } else { o }
+    };
+    let (d1, d2, d3, d4) = (side(a, b, p), side(a, b, q), side(p, q, a), side(p, q, b));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
-    (d1 == 0.0 && within_box(p, a, b))
-        || (d2 == 0.0 && within_box(q, a, b))
-        || (d3 == 0.0 && within_box(a, p, q))
-        || (d4 == 0.0 && within_box(b, p, q))
+    (d1 == 0.0 && within_box(p, a, b, tolerance))
+        || (d2 == 0.0 && within_box(q, a, b, tolerance))
+        || (d3 == 0.0 && within_box(a, p, q, tolerance))
+        || (d4 == 0.0 && within_box(b, p, q, tolerance))
 }
 
 /// Euclidean distance from p to the segment a–b.
@@ -52,9 +57,9 @@ fn orientation(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
 }
 
-/// For c collinear with a→b: whether c lies on the closed segment.
-fn within_box(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> bool {
-    c[0] >= a[0].min(b[0]) && c[0] <= a[0].max(b[0]) && c[1] >= a[1].min(b[1]) && c[1] <= a[1].max(b[1])
+/// For c collinear with a→b: whether c lies on the closed segment (to `tolerance`).
+fn within_box(c: [f64; 2], a: [f64; 2], b: [f64; 2], tolerance: f64) -> bool {
+    (0..2).all(|k| c[k] >= a[k].min(b[k]) - tolerance && c[k] <= a[k].max(b[k]) + tolerance)
 }
 
 #[cfg(test)]
@@ -83,6 +88,19 @@ mod tests {
             assert_eq!(x, segments_cross(pts[2], pts[3], pts[0], pts[1]));
             assert_eq!(x, segments_cross(pts[1], pts[0], pts[3], pts[2]));
         }
+    }
+
+    #[test]
+    fn a_pair_through_a_crack_tip_is_cut_on_both_sides() {
+        // the crack block's tips at dx = 0.005 m: the lattice coordinates of the two sides round
+        // differently, and the sign of the rounding decided which diagonal pair was cut
+        let (a, b) = ([-0.1, 0.0], [0.1, 0.0]);
+        let (up, down) = (0.0025000000000000577, -0.0025000000000000022);
+        assert!(segments_cross([0.09750000000000003, up], [0.10250000000000004, down], a, b));
+        assert!(segments_cross([-0.09749999999999998, up], [-0.10249999999999998, down], a, b));
+        assert!(segments_cross([0.09750000000000003, down], [0.10250000000000004, up], a, b));
+        // a pair beside the tip is not
+        assert!(!segments_cross([0.1025, up], [0.1075, down], a, b));
     }
 
     #[test]

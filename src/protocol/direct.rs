@@ -155,7 +155,7 @@ fn norm(a: &[[f64; 2]]) -> f64 {
 /// Removes the rigid part of a displacement (`load` false: u ← u − Φ c, (ΦᵀMΦ) c = ΦᵀM u, the
 /// centre of mass stays) or of a load (`load` true: f ← f − MΦ c, (ΦᵀMΦ) c = Φᵀ f, a rigid
 /// acceleration, leaving Φᵀ f = 0) for the rigid modes Φ and the masses M (zero off the body).
-fn remove_modes(v: &mut [[f64; 2]], modes: &[Vec<[f64; 2]>], mass: &[f64], load: bool) {
+pub(super) fn remove_modes(v: &mut [[f64; 2]], modes: &[Vec<[f64; 2]>], mass: &[f64], load: bool) {
     let k = modes.len();
     if k == 0 {
         return;

@@ -5,6 +5,7 @@
 //! nothing in `sph` depends on it.
 
 pub mod direct;
+pub mod energy;
 pub mod observer;
 pub mod pressurization;
 pub mod relaxation;

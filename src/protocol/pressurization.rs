@@ -9,13 +9,14 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::energy;
 use super::observer::{Observer, StageSummary};
 use super::relaxation::{Relaxation, Relaxer};
 use super::water::wet_fissures;
-use crate::config::PressureProtocol;
 use crate::config::{CaseSpec, Layout};
+use crate::config::{CrackGrowth, PressureProtocol};
 use crate::geometry::LiningZone;
-use crate::sph::failure::{failure_index, failure_mode};
+use crate::sph::failure::{crack_normal, failure_index, failure_mode};
 use crate::sph::particles::{FailureMode, Group, Phase, Strength};
 use crate::sph::stress::Stress;
 use crate::sph::{Simulation, SolverError};
@@ -29,6 +30,12 @@ pub struct FailureRecord {
     pub position: [f64; 2],
     /// "tensile", "shear" or "detached".
     pub mode: &'static str,
+    /// What governed it: "strength", "energy" or "debris" ([`Criterion`]).
+    pub criterion: &'static str,
+    /// Energy release rate G of the failure (J/m²) where it was measured (a crack front with
+    /// `fracture.growth = "energy"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub release_rate: Option<f64>,
     /// Stage in which it failed.
     pub stage: String,
     /// Internal water pressure when it failed (Pa; 0 before pressurization).
@@ -53,6 +60,8 @@ pub struct ModeCounts {
 pub struct FractureResult {
     /// "events" or "increments" (`fracture.protocol`).
     pub protocol: &'static str,
+    /// "strength" or "energy" (`fracture.growth`).
+    pub growth: &'static str,
     /// Pressure increment Δp (Pa): the resolution of both critical pressures; 0 for the event
     /// protocol, whose pressures are exact.
     pub pressure_step: f64,
@@ -84,24 +93,15 @@ pub struct FractureResult {
 /// indices): symmetric models fail their mirror-image particles together.
 pub const TIE_TOLERANCE: f64 = 1e-6;
 
-/// The smallest pressure q in (p, p_max] at which the stress σ(q) = σ(p) + (q − p) s meets the
-/// criterion of `strength`, with the failure mode there: the first of 64 equal steps at which
-/// the failure index reaches 1, refined by bisection to 1e-12 of the pressure (a failure that
-/// appears and disappears again within one step is not seen); None when none up to p_max.
-pub fn first_failure_pressure(
-    at_p: &Stress,
-    rate: &Stress,
-    p: f64,
-    p_max: f64,
-    strength: &Strength,
-) -> Option<(f64, FailureMode)> {
-    let stress = |q: f64| at_p.add(rate.scale(q - p));
-    let fails = |q: f64| failure_index(&stress(q), strength) >= 1.0;
+/// The smallest q in (from, to] at which `reached(q)` holds: the first of 64 equal steps at
+/// which it does, refined by bisection to 1e-12 of q (a crossing that appears and disappears
+/// again within one step is not seen); None when it holds nowhere up to `to`.
+pub fn first_crossing(from: f64, to: f64, reached: impl Fn(f64) -> bool) -> Option<f64> {
     const STEPS: usize = 64;
-    let (mut lo, mut hi) = (p, None);
+    let (mut lo, mut hi) = (from, None);
     for k in 1..=STEPS {
-        let q = p + (p_max - p) * k as f64 / STEPS as f64;
-        if fails(q) {
+        let q = from + (to - from) * k as f64 / STEPS as f64;
+        if reached(q) {
             hi = Some(q);
             break;
         }
@@ -110,17 +110,70 @@ pub fn first_failure_pressure(
     let mut hi = hi?;
     while hi - lo > 1e-12 * hi.abs().max(1.0) {
         let mid = 0.5 * (lo + hi);
-        if fails(mid) {
+        if reached(mid) {
             hi = mid;
         } else {
             lo = mid;
         }
     }
-    let mode = match failure_mode(&stress(hi), strength) {
+    Some(hi)
+}
+
+/// The smallest pressure q in (p, p_max] at which the stress σ(q) = σ(p) + (q − p) s meets the
+/// criterion of `strength` ([`first_crossing`]), with the failure mode there; None when none
+/// up to p_max.
+pub fn first_failure_pressure(
+    at_p: &Stress,
+    rate: &Stress,
+    p: f64,
+    p_max: f64,
+    strength: &Strength,
+) -> Option<(f64, FailureMode)> {
+    let stress = |q: f64| at_p.add(rate.scale(q - p));
+    let q = first_crossing(p, p_max, |q| failure_index(&stress(q), strength) >= 1.0)?;
+    let mode = match failure_mode(&stress(q), strength) {
         FailureMode::None => FailureMode::Tensile,
         m => m,
     };
-    Some((hi, mode))
+    Some((q, mode))
+}
+
+/// The next events with `fracture.growth = "energy"`: the strength events `by_strength` (from
+/// the equilibrium states `at_p` at pressure p and `probe` at `probe_pressure`) stand away from
+/// crack fronts; a front particle fails at the first pressure at or after its strength event
+/// at which its release rate reaches G_F ([`energy::release_rate`]). Front particles are
+/// measured in the order of their strength events and only while that event is below the
+/// earliest event found, which no later one can precede.
+fn energy_events(
+    at_p: &Simulation,
+    probe: &Simulation,
+    p: f64,
+    probe_pressure: f64,
+    p_max: f64,
+    by_strength: Vec<(Failing, f64)>,
+) -> Result<Vec<(Failing, f64)>, SolverError> {
+    let front = energy::front(at_p);
+    let (mut candidates, mut events): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
+    candidates.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut earliest = events.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    for (failing, strength_event) in candidates {
+        if strength_event > earliest * (1.0 + TIE_TOLERANCE) {
+            break;
+        }
+        let i = failing.particle;
+        let rate = energy::release_rate(at_p, probe, p, probe_pressure, i)?;
+        let g_f = energy::fracture_energy(at_p, i);
+        let q = if rate.at(strength_event) >= g_f {
+            Some((strength_event, Criterion::Strength))
+        } else {
+            first_crossing(strength_event, p_max, |q| rate.at(q) >= g_f).map(|q| (q, Criterion::Energy))
+        };
+        if let Some((q, criterion)) = q {
+            earliest = earliest.min(q);
+            events.push((Failing { criterion, release_rate: Some(rate.at(q)), ..failing }, q));
+        }
+    }
+    Ok(events)
 }
 
 /// Inner / outer boundary flags of the particles that can fail: a face neighbour is
@@ -133,7 +186,7 @@ struct Lining {
 /// Adjacent particles of particle i: on the lattice the 8 around it (`diagonal`) or the 4
 /// sharing a face; on fitted layers the particles within 1.2 (face) or 1.6 (diagonal) times
 /// the larger of the two particles' spacings √V (a layer's neighbours along and across it).
-fn adjacent(sim: &Simulation, i: usize, diagonal: bool) -> Vec<usize> {
+pub(super) fn adjacent(sim: &Simulation, i: usize, diagonal: bool) -> Vec<usize> {
     if sim.model.scene.domain.layout == Layout::Fitted {
         let p = &sim.model.particles;
         let reach = if diagonal { 1.6 } else { 1.2 };
@@ -222,6 +275,112 @@ fn set_water_pressure(sim: &mut Simulation, pressure: f64) {
     }
 }
 
+/// What governed a failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Criterion {
+    /// The strength criterion (paper eqs. 12–13): initiation, and growth with
+    /// `fracture.growth = "strength"` or where the release already exceeded G_F.
+    Strength,
+    /// The fracture energy: the particle met its strength earlier, the release reached G_F
+    /// at this pressure (`crate::protocol::energy`).
+    Energy,
+    /// Loose debris cut off by the failures beside it.
+    Debris,
+}
+
+impl Criterion {
+    /// The name in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Strength => "strength",
+            Criterion::Energy => "energy",
+            Criterion::Debris => "debris",
+        }
+    }
+}
+
+/// A particle about to fail.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Failing {
+    /// Particle index.
+    pub particle: usize,
+    /// Failure mode.
+    pub mode: FailureMode,
+    /// What governed it.
+    pub criterion: Criterion,
+    /// Energy release rate G of its failure (J/m²) where it was measured (a crack front).
+    pub release_rate: Option<f64>,
+}
+
+impl Failing {
+    /// A failure by the strength criterion.
+    pub fn by_strength(particle: usize, mode: FailureMode) -> Failing {
+        Failing { particle, mode, criterion: Criterion::Strength, release_rate: None }
+    }
+}
+
+/// The failures `failed` with the loose debris they leave: particles that can fail and are
+/// left with at most two intact solid neighbours would be a near-mechanism the relaxation
+/// cannot settle, so they go too (detached).
+pub(super) fn with_debris(sim: &Simulation, mut failed: Vec<Failing>) -> Vec<Failing> {
+    let p = &sim.model.particles;
+    let mut gone = vec![false; p.len()];
+    failed.iter().for_each(|f| gone[f.particle] = true);
+    loop {
+        let loose: Vec<usize> = (0..p.len())
+            .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
+            .filter(|&i| {
+                let around = adjacent(sim, i, true);
+                let intact = around.iter().filter(|&&j| p.phase[j] == Phase::Solid && !gone[j]).count();
+                intact <= 2 && around.iter().any(|&j| gone[j])
+            })
+            .collect();
+        if loose.is_empty() {
+            return failed;
+        }
+        for i in loose {
+            gone[i] = true;
+            failed.push(Failing {
+                particle: i,
+                mode: FailureMode::Detached,
+                criterion: Criterion::Debris,
+                release_rate: None,
+            });
+        }
+    }
+}
+
+/// Applies failures as a topology change: the particles become void fissures releasing the
+/// stress they carried, and at a water pressure above zero water follows connected cracks at
+/// once (flow is fast against the loading).
+pub(super) fn apply_failures(sim: &mut Simulation, failed: &[Failing], pressure: f64) {
+    let d_t = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.search_radius(sim.model.lattice.dx));
+    sim.change_topology(|model| {
+        let p = &mut model.particles;
+        for f in failed {
+            if f.criterion != Criterion::Debris {
+                p.crack_normal[f.particle] = crack_normal(&p.stress[f.particle]);
+            }
+            p.failure[f.particle] = f.mode;
+            p.group[f.particle] = Group::Fissure;
+            p.make_void(f.particle, Stress::ZERO);
+        }
+        if pressure > 0.0 {
+            let cracks: Vec<_> = model.cracks.iter().map(|c| (c.a, c.b)).collect();
+            loop {
+                let wet = wet_fissures(&p.reference, &p.group, &cracks, d_t);
+                if wet.is_empty() {
+                    break;
+                }
+                for i in wet {
+                    p.group[i] = Group::Water;
+                    p.stress[i] = Stress::pressure(pressure);
+                }
+            }
+        }
+    });
+}
+
 /// The fracturing state carried through a run (the protocol of the module docs).
 pub struct Fracturing {
     /// The result so far.
@@ -234,7 +393,8 @@ impl Fracturing {
     /// Starts with nothing failed.
     pub fn new(sim: &Simulation) -> Fracturing {
         let step = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.pressure_step);
-        let result = FractureResult { protocol: "increments", pressure_step: step, ..Default::default() };
+        let growth = sim.model.scene.fracture.as_ref().map_or(CrackGrowth::Strength, |f| f.growth).name();
+        let result = FractureResult { protocol: "increments", growth, pressure_step: step, ..Default::default() };
         Fracturing { result, pressure: 0.0, increment: 0 }
     }
 
@@ -245,8 +405,8 @@ impl Fracturing {
 
     /// After one step of a paper-steps run: the failures at the current state, and
     /// whether the lining has failed through (recorded once, with the water pressure).
-    pub fn fail_and_record(&mut self, sim: &mut Simulation, stage: &str) {
-        if self.fail(sim, stage, false) > 0
+    pub fn fail_and_record(&mut self, sim: &mut Simulation, stage: &str) -> Result<(), SolverError> {
+        if self.fail(sim, stage, false)? > 0
             && self.result.failure_pressure.is_none()
             && self.result.failed_through_before_pressurization.is_none()
             && failed_through(sim, &lining(sim))
@@ -257,6 +417,7 @@ impl Fracturing {
                 self.result.failed_through_before_pressurization = Some(stage.to_string());
             }
         }
+        Ok(())
     }
 
     /// The result of a paper-steps run (no pressure search: initiation and failure are at
@@ -268,11 +429,13 @@ impl Fracturing {
     }
 
     /// Marks the particles that fail at the current state — all of them, or with
-    /// `most_critical` only the one with the largest failure index and its ties — lets water
-    /// into the fissures it reaches, and returns how many failed.
-    fn fail(&mut self, sim: &mut Simulation, stage: &str, most_critical: bool) -> usize {
+    /// `most_critical` only the most critical one and its ties — lets water into the fissures
+    /// it reaches, and returns how many failed. With `fracture.growth = "energy"` a particle at
+    /// a crack front fails only where its release reaches G_F as well ([`energy::coupled`]); its
+    /// criticality is then G/G_F, elsewhere the failure index.
+    fn fail(&mut self, sim: &mut Simulation, stage: &str, most_critical: bool) -> Result<usize, SolverError> {
         let p = &sim.model.particles;
-        let mut violators: Vec<(usize, FailureMode, f64)> = (0..p.len())
+        let violators: Vec<(usize, FailureMode, f64)> = (0..p.len())
             .filter(|&i| p.phase[i] == Phase::Solid)
             .filter_map(|i| {
                 let strength = p.strength[i].as_ref()?;
@@ -280,57 +443,48 @@ impl Fracturing {
                 (mode != FailureMode::None).then(|| (i, mode, failure_index(&p.stress[i], strength)))
             })
             .collect();
+        let mut failing: Vec<(Failing, f64)> = if self.growth() == CrackGrowth::Energy && !violators.is_empty() {
+            energy::coupled(sim, self.pressure, violators)?
+        } else {
+            violators.into_iter().map(|(i, mode, index)| (Failing::by_strength(i, mode), index)).collect()
+        };
         if most_critical {
-            let top = violators.iter().map(|v| v.2).fold(f64::NEG_INFINITY, f64::max);
-            violators.retain(|v| v.2 >= top * (1.0 - TIE_TOLERANCE));
+            let top = failing.iter().map(|f| f.1).fold(f64::NEG_INFINITY, f64::max);
+            failing.retain(|f| f.1 >= top * (1.0 - TIE_TOLERANCE));
         }
-        self.fail_these(sim, stage, violators.into_iter().map(|(i, mode, _)| (i, mode)).collect())
+        Ok(self.fail_these(sim, stage, failing.into_iter().map(|f| f.0).collect()))
     }
 
-    /// Fails the particles `failed` (with their modes) and the loose debris they leave,
-    /// records them, lets water into the fissures it reaches; returns how many failed.
-    fn fail_these(&mut self, sim: &mut Simulation, stage: &str, mut failed: Vec<(usize, FailureMode)>) -> usize {
-        let zone_centre = springline(sim);
-        let p = &sim.model.particles;
+    fn growth(&self) -> CrackGrowth {
+        if self.result.growth == CrackGrowth::Energy.name() { CrackGrowth::Energy } else { CrackGrowth::Strength }
+    }
+
+    /// Fails the particles `failed` and the loose debris they leave, records them, lets water
+    /// into the fissures it reaches; returns how many failed.
+    fn fail_these(&mut self, sim: &mut Simulation, stage: &str, failed: Vec<Failing>) -> usize {
         if failed.is_empty() {
             return 0;
         }
-        // particles that can fail and are left with at most two intact solid neighbours
-        // would be loose debris (a near-mechanism the relaxation cannot settle): they go too
-        let mut gone = vec![false; p.len()];
-        failed.iter().for_each(|&(i, _)| gone[i] = true);
-        loop {
-            let loose: Vec<usize> = (0..p.len())
-                .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
-                .filter(|&i| {
-                    let around = adjacent(sim, i, true);
-                    let intact = around.iter().filter(|&&j| p.phase[j] == Phase::Solid && !gone[j]).count();
-                    intact <= 2 && around.iter().any(|&j| gone[j])
-                })
-                .collect();
-            if loose.is_empty() {
-                break;
-            }
-            for i in loose {
-                gone[i] = true;
-                failed.push((i, FailureMode::Detached));
-            }
-        }
-        for &(i, mode) in &failed {
+        let zone_centre = springline(sim);
+        let failed = with_debris(sim, failed);
+        let p = &sim.model.particles;
+        for f in &failed {
             let record = FailureRecord {
-                particle: i,
-                position: p.reference[i],
-                mode: match mode {
+                particle: f.particle,
+                position: p.reference[f.particle],
+                mode: match f.mode {
                     FailureMode::Tensile => "tensile",
                     FailureMode::Shear => "shear",
                     _ => "detached",
                 },
+                criterion: f.criterion.name(),
+                release_rate: f.release_rate,
                 stage: stage.to_string(),
                 pressure: self.pressure,
-                zone: zone_centre.map(|c| LiningZone::of_point(p.reference[i], c)),
+                zone: zone_centre.map(|c| LiningZone::of_point(p.reference[f.particle], c)),
             };
             let counts = self.result.counts.entry(record.zone.map_or("all", |z| z.name()).to_string()).or_default();
-            match mode {
+            match f.mode {
                 FailureMode::Tensile => counts.tensile += 1,
                 FailureMode::Shear => counts.shear += 1,
                 _ => counts.detached += 1,
@@ -345,30 +499,7 @@ impl Fracturing {
             }
             self.result.failures.push(record);
         }
-        let pressure = self.pressure;
-        let d_t = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.search_radius(sim.model.lattice.dx));
-        sim.change_topology(|model| {
-            let p = &mut model.particles;
-            for &(i, mode) in &failed {
-                p.failure[i] = mode;
-                p.group[i] = Group::Fissure;
-                p.make_void(i, Stress::ZERO);
-            }
-            // water follows connected cracks at once (flow is fast against the loading)
-            if pressure > 0.0 {
-                let cracks: Vec<_> = model.cracks.iter().map(|c| (c.a, c.b)).collect();
-                loop {
-                    let wet = wet_fissures(&p.reference, &p.group, &cracks, d_t);
-                    if wet.is_empty() {
-                        break;
-                    }
-                    for i in wet {
-                        p.group[i] = Group::Water;
-                        p.stress[i] = Stress::pressure(pressure);
-                    }
-                }
-            }
-        });
+        apply_failures(sim, &failed, self.pressure);
         failed.len()
     }
 
@@ -388,7 +519,7 @@ impl Fracturing {
         let most_critical = spec.protocol == PressureProtocol::Events;
         let lining = lining(sim);
         for round in 1..=spec.max_rounds {
-            if self.fail(sim, stage, most_critical) == 0 {
+            if self.fail(sim, stage, most_critical)? == 0 {
                 return Ok(false);
             }
             if failed_through(sim, &lining) {
@@ -460,19 +591,24 @@ impl Fracturing {
             // the response to the pressure: one more solve at p + Δp
             let probe = p + spec.pressure_step;
             let before = sim.model.particles.stress.clone();
+            let at_p = (spec.growth == CrackGrowth::Energy).then(|| sim.clone());
             set_water_pressure(sim, probe);
             let probe_label = format!("{name} p = {:.4} MPa (response)", probe / 1e6);
             summaries.push(relaxer.relax(sim, stage_index, &probe_label, Relaxation::LoadCase, observer)?);
             let pts = &sim.model.particles;
-            let next = (0..pts.len())
+            let by_strength = (0..pts.len())
                 .filter(|&i| pts.phase[i] == Phase::Solid)
                 .filter_map(|i| {
                     let strength = pts.strength[i].as_ref()?;
                     let rate = pts.stress[i].add(before[i].scale(-1.0)).scale(1.0 / spec.pressure_step);
                     first_failure_pressure(&before[i], &rate, p, spec.pressure_max, strength)
-                        .map(|(q, mode)| (i, q, mode))
+                        .map(|(q, mode)| (Failing::by_strength(i, mode), q))
                 })
                 .collect::<Vec<_>>();
+            let next = match &at_p {
+                Some(at_p) => energy_events(at_p, sim, p, probe, spec.pressure_max, by_strength)?,
+                None => by_strength,
+            };
             let Some(event) = next.iter().map(|e| e.1).min_by(f64::total_cmp) else {
                 self.pressure = spec.pressure_max;
                 set_water_pressure(sim, spec.pressure_max);
@@ -491,8 +627,7 @@ impl Fracturing {
             self.pressure = event;
             set_water_pressure(sim, event);
             summaries.push(relaxer.relax(sim, stage_index, &label(event), Relaxation::LoadCase, observer)?);
-            let failing: Vec<(usize, FailureMode)> =
-                next.iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).map(|e| (e.0, e.2)).collect();
+            let failing = next.iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).map(|e| e.0).collect();
             self.fail_these(sim, &label(event), failing);
             let mut through = failed_through(sim, &lining);
             let limit = spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed;

@@ -198,7 +198,7 @@ impl Relaxer {
             if fixed_steps.is_some()
                 && let Some(fracturing) = per_step_failures.as_deref_mut()
             {
-                fracturing.fail_and_record(sim, name);
+                fracturing.fail_and_record(sim, name)?;
             }
             let local = sim.step - first_step;
             converged = if let Some(n) = fixed_steps {

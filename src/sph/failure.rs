@@ -13,6 +13,23 @@
 use crate::sph::particles::{FailureMode, Strength};
 use crate::sph::stress::Stress;
 
+/// Unit normal of the crack a failure opens: the in-plane direction of the larger principal
+/// stress, θ = ½ atan2(2σ_xy, σ_xx − σ_yy) (the cracking-particle crack of Rabczuk & Belytschko,
+/// Int. J. Numer. Meth. Eng. 61, 2004, perpendicular to σ1, for both failure modes).
+pub fn crack_normal(stress: &Stress) -> [f64; 2] {
+    let theta = 0.5 * (2.0 * stress.xy).atan2(stress.xx - stress.yy);
+    [theta.cos(), theta.sin()]
+}
+
+/// The crack segment through a failed particle at x with crack normal n and spacing s: the
+/// chord of its square cell along the crack (half-length ½ s / max(|t_x|, |t_y|), t ⊥ n), so
+/// the segments of a straight or diagonal chain of failed cells join up.
+pub fn crack_segment(x: [f64; 2], normal: [f64; 2], spacing: f64) -> ([f64; 2], [f64; 2]) {
+    let t = [-normal[1], normal[0]];
+    let half = 0.5 * spacing / t[0].abs().max(t[1].abs());
+    ([x[0] - half * t[0], x[1] - half * t[1]], [x[0] + half * t[0], x[1] + half * t[1]])
+}
+
 /// Failure mode of a stress under a strength: tension cut-off first (σ1 ≥ σ_t), then
 /// Mohr–Coulomb with compression positive s_1 = −σ3 ≥ s_3 (1+sin φ)/(1−sin φ) + 2c cos φ/(1−sin φ),
 /// s_3 = −σ1, on the principal stresses of the full plane-strain tensor (σ_zz included);
@@ -50,6 +67,20 @@ pub fn failure_index(stress: &Stress, strength: &Strength) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn crack_runs_perpendicular_to_the_largest_principal_stress() {
+        let n = crack_normal(&Stress { xx: 1.0, yy: 3.0, xy: 0.0, zz: 0.0 });
+        assert!(n[0].abs() < 1e-15 && (n[1].abs() - 1.0).abs() < 1e-15, "{n:?}");
+        // pure shear σ_xy > 0: σ1 along (1, 1)/√2
+        let n = crack_normal(&Stress { xy: 2.0, ..Stress::ZERO });
+        assert!((n[0] - n[1]).abs() < 1e-15 && (n[0] - 0.5f64.sqrt()).abs() < 1e-15, "{n:?}");
+        // the chord of the cell: one spacing along an axis, √2 along a diagonal
+        let (a, b) = crack_segment([0.0, 0.0], [0.0, 1.0], 0.1);
+        assert!(((b[0] - a[0]).hypot(b[1] - a[1]) - 0.1).abs() < 1e-15);
+        let (a, b) = crack_segment([0.0, 0.0], n, 0.1);
+        assert!(((b[0] - a[0]).hypot(b[1] - a[1]) - 0.1 * 2f64.sqrt()).abs() < 1e-15);
+    }
 
     const C25: Strength = Strength { tensile: 1.78e6, cohesion: 4.16e6, friction_angle_deg: 37.0 };
 

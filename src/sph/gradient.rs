@@ -104,8 +104,9 @@ pub struct GradientInput<'a> {
     pub neighbours: &'a NeighbourList,
     /// ∇_i W_ij and W_ij of every pair (CSR order).
     pub pair_kernel: &'a [([f64; 2], f64)],
-    /// Crack index + 1 crossed by every pair, 0 for none.
-    pub pair_crack: &'a [u16],
+    /// What cuts every pair ([`crate::sph::Simulation`]'s pair cut code): 0 nothing, crack
+    /// index + 1, or cracks + 1 + k for the failed particle k it runs through.
+    pub pair_crack: &'a [u32],
     /// Positions of the kernel configuration (particles then ghosts).
     pub kernel_points: &'a [[f64; 2]],
     /// Current positions (particles then ghosts).
@@ -168,7 +169,10 @@ pub fn compute(input: &GradientInput) -> Vec<ParticleGradient> {
                 let crack = input.pair_crack[start + k];
                 let pj = &input.point_states[j];
                 if crack != 0 || !pj.solid {
-                    let sc = if crack != 0 {
+                    let cut_by_particle = (crack as usize).checked_sub(input.cracks.len() + 1);
+                    let sc = if let Some(k) = cut_by_particle {
+                        input.point_states[k].stress
+                    } else if crack != 0 {
                         Stress::pressure(input.cracks[crack as usize - 1].pressure)
                     } else if input.directional && j < p.len() && p.group[j] == Group::Water {
                         carrier_load::directional_water(xi, input.kernel_points[j], &pj.stress)

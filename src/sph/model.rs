@@ -10,9 +10,10 @@ use crate::sph::particles::{Particles, Phase};
 use crate::sph::stress::Stress;
 
 /// The exact solution of a case, if it has one.
-pub type ExactStress = Box<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
+pub type ExactStress = std::sync::Arc<dyn Fn([f64; 2]) -> Stress + Send + Sync>;
 
 /// Everything the solver needs, derived once from a scene.
+#[derive(Clone)]
 pub struct Model {
     /// The scene it was built from (after the case expanded it).
     pub scene: Scene,

@@ -122,6 +122,9 @@ pub struct Particles {
     pub bulk_modulus: Vec<f64>,
     /// Failure mode (intact unless failed).
     pub failure: Vec<FailureMode>,
+    /// Unit normal of the crack through a failed particle — the in-plane direction of σ1 when it
+    /// failed (`crate::sph::failure::crack_normal`) — zero where there is none (intact, debris).
+    pub crack_normal: Vec<[f64; 2]>,
     /// Strength of a particle that can fail (after the Weibull draw), else `None`.
     pub strength: Vec<Option<Strength>>,
     /// Water / fissure group of paper §4.3.
@@ -177,6 +180,7 @@ impl Particles {
         self.shear_modulus.push(0.0);
         self.bulk_modulus.push(0.0);
         self.failure.push(FailureMode::None);
+        self.crack_normal.push([0.0; 2]);
         self.strength.push(None);
         self.group.push(Group::None);
     }

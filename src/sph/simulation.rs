@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use super::boundary::GhostState;
 use super::constitutive::{self, StressState};
 use super::error::SolverError;
+use super::failure::crack_segment;
 use super::forces::viscosity::Viscosity;
 use super::forces::{self, ForceInput, carrier_load, rigid_modes};
 use super::gradient::{self, GradientInput};
@@ -60,12 +61,15 @@ const STIFF_STRAIN: f64 = 1e-11;
 /// (the small-strain kinematics assume strains far below it).
 const SOFT_STRAIN: f64 = 0.1;
 
-/// The solver state around a model.
+/// The solver state around a model (cloned for trial failures: `crate::protocol::energy`).
+#[derive(Clone)]
 pub struct Simulation {
     /// The model, with the current particle state.
     pub model: Model,
     neighbours: NeighbourList,
-    pair_crack: Vec<u16>,
+    /// What cuts each pair: 0 nothing, crack index + 1, or cracks + 1 + k for a failed particle
+    /// k whose crack it crosses (with `fracture.opaque_failures`); a cut pair is a stress carrier.
+    pair_crack: Vec<u32>,
     rebuild: RebuildPolicy,
     /// Positions of particles then ghosts (neighbour search input).
     points: Vec<[f64; 2]>,
@@ -320,17 +324,38 @@ impl Simulation {
         let cracks = &self.model.cracks;
         let points = &self.points;
         let nl = &self.neighbours;
-        self.pair_crack = if cracks.is_empty() {
+        let p = &self.model.particles;
+        // a failed particle cuts the pairs that cross the crack through it (its cell's chord
+        // perpendicular to σ1 at failure): a chain of failed particles separates its two sides
+        let opaque = self.model.scene.fracture.as_ref().is_some_and(|f| f.opaque_failures());
+        let segments: Vec<Option<([f64; 2], [f64; 2])>> = (0..n)
+            .map(|k| {
+                let normal = p.crack_normal[k];
+                (opaque && p.phase[k] != Phase::Solid && normal != [0.0; 2])
+                    .then(|| crack_segment(points[k], normal, self.model.spacing(k)))
+            })
+            .collect();
+        self.pair_crack = if cracks.is_empty() && segments.iter().all(Option::is_none) {
             vec![0; nl.indices.len()]
         } else {
+            let segments = &segments;
             (0..n)
                 .into_par_iter()
                 .flat_map_iter(|i| {
+                    let blockers: Vec<usize> =
+                        nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect();
                     nl.of(i).iter().map(move |&j| {
-                        cracks
+                        let (xi, xj) = (points[i], points[j as usize]);
+                        if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
+                            return k as u32 + 1;
+                        }
+                        blockers
                             .iter()
-                            .position(|c| segments_cross(points[i], points[j as usize], c.a, c.b))
-                            .map_or(0, |k| k as u16 + 1)
+                            .find(|&&k| {
+                                let (a, b) = segments[k].expect("a blocker has a crack");
+                                k != j as usize && k != i && segments_cross(xi, xj, a, b)
+                            })
+                            .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
                     })
                 })
                 .collect()
@@ -793,6 +818,17 @@ impl Simulation {
         self.refresh_points();
     }
 
+    /// Adds a constant force to every solid particle from now on (with the force carried since
+    /// the last topology change) and evaluates: a trial failure's release made
+    /// self-equilibrated (`crate::protocol::energy`).
+    pub fn add_carried_force(&mut self, extra: &[[f64; 2]]) {
+        for (c, e) in self.carried_force.iter_mut().zip(extra) {
+            c[0] += e[0];
+            c[1] += e[1];
+        }
+        self.evaluate();
+    }
+
     /// Particle positions of the kernel configuration (where kernels and corrections were
     /// evaluated: the stage start or the last neighbour rebuild).
     pub fn kernel_configuration(&self) -> &[[f64; 2]] {
@@ -808,17 +844,23 @@ impl Simulation {
     /// The tangent stiffness K = −∂f/∂u of the force operator at the current state (small-strain
     /// kinematics; see [`super::stiffness`]).
     pub fn stiffness(&self) -> Stiffness {
-        self.stiffness_with(false, true)
+        self.stiffness_with(false, true, None)
+    }
+
+    /// The rows of K of the particles flagged in `rows` (the others empty): a patch's
+    /// stiffness at the cost of the patch.
+    pub fn stiffness_rows(&self, rows: &[bool]) -> Stiffness {
+        self.stiffness_with(false, true, Some(rows))
     }
 
     /// K for preconditioning: without the unsymmetric terms (the carrier load's coupling to the
     /// traction ghosts, the own-stress balance of the deficiency) and, when `compact`, without
     /// the neighbours' hourglass stress (a two-radius stencil).
     pub fn preconditioner_stiffness(&self, compact: bool) -> Stiffness {
-        self.stiffness_with(compact, false)
+        self.stiffness_with(compact, false, None)
     }
 
-    fn stiffness_with(&self, compact: bool, unsymmetric: bool) -> Stiffness {
+    fn stiffness_with(&self, compact: bool, unsymmetric: bool, rows: Option<&[bool]>) -> Stiffness {
         let p = &self.model.particles;
         let bulk_tangent: Vec<f64> = (0..p.len())
             .map(|i| {
@@ -845,6 +887,7 @@ impl Simulation {
             hourglass: self.model.scene.solver.hourglass,
             compact,
             unsymmetric,
+            rows,
         })
     }
 

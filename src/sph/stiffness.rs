@@ -120,7 +120,7 @@ pub struct StiffnessInput<'a> {
     /// ∇_i W_ij and W_ij of every pair (CSR order).
     pub pair_kernel: &'a [([f64; 2], f64)],
     /// Crack index + 1 crossed by every pair, 0 for none.
-    pub pair_crack: &'a [u16],
+    pub pair_crack: &'a [u32],
     /// Positions of the kernel configuration (particles then ghosts).
     pub kernel_points: &'a [[f64; 2]],
     /// Particles then ghosts as their neighbours see them (solid flag, volume).
@@ -139,6 +139,9 @@ pub struct StiffnessInput<'a> {
     /// correction of fitted layers). Without them, and without `compact`, K is the Hessian of
     /// the elastic and hourglass energy: symmetric, positive semi-definite.
     pub unsymmetric: bool,
+    /// Assemble only these rows (the others empty), computing the intermediate rows only
+    /// where they reach: the rows of a patch (`crate::protocol::energy`). None: all rows.
+    pub rows: Option<&'a [bool]>,
 }
 
 /// A sparse row: (column particle, coefficient) sorted by column.
@@ -194,6 +197,24 @@ fn point_source(ghosts: &[Ghost], n: usize, j: usize) -> (usize, [f64; 2], [f64;
 impl StiffnessInput<'_> {
     fn particles(&self) -> usize {
         self.phase.len()
+    }
+
+    /// The particles whose intermediate rows (gradient, stress, hourglass, carrier load) the
+    /// wanted rows need: three neighbour rings around them, ghosts standing for their
+    /// sources. None: all.
+    fn needed(&self) -> Option<Vec<bool>> {
+        let n = self.particles();
+        let mut needed = self.rows?.to_vec();
+        for _ in 0..3 {
+            let ring: Vec<usize> = (0..n)
+                .filter(|&i| needed[i])
+                .flat_map(|i| self.neighbours.of(i).iter().map(|&j| j as usize))
+                .map(|j| if j < n { j } else { self.ghosts[j - n].source.unwrap_or(usize::MAX) })
+                .filter(|&j| j < n)
+                .collect();
+            ring.into_iter().for_each(|j| needed[j] = true);
+        }
+        Some(needed)
     }
 
     fn solid(&self, i: usize) -> bool {
@@ -334,22 +355,27 @@ impl StiffnessInput<'_> {
 pub fn assemble(input: &StiffnessInput) -> Stiffness {
     let n = input.particles();
     let ghosts = input.ghosts;
+    let needed = input.needed();
+    let computes = |i: usize| input.solid(i) && needed.as_ref().is_none_or(|m| m[i]);
+    let wanted = |i: usize| input.solid(i) && input.rows.is_none_or(|m| m[i]);
     let (velocity_gradient, position_gradient): (Vec<Row<Block>>, Vec<Row<Block>>) = (0..n)
         .into_par_iter()
         .map_init(
             || Accumulator::new(n),
-            |acc, i| if input.solid(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
+            |acc, i| if computes(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
         )
         .unzip();
-    let stress: Vec<Row<[[f64; 2]; 3]>> =
-        (0..n).into_par_iter().map(|i| input.stress_row(i, &velocity_gradient[i])).collect();
+    let stress: Vec<Row<[[f64; 2]; 3]>> = (0..n)
+        .into_par_iter()
+        .map(|i| if computes(i) { input.stress_row(i, &velocity_gradient[i]) } else { Vec::new() })
+        .collect();
     let hourglass: Vec<(Row<[f64; 2]>, Row<Block>)> = if input.hourglass > 0.0 {
         (0..n)
             .into_par_iter()
             .map_init(
                 || Accumulator::new(n),
                 |acc, i| {
-                    if input.solid(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() }
+                    if computes(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() }
                 },
             )
             .collect()
@@ -358,14 +384,14 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
     };
     let own: Vec<(LoadRow, f64)> = (0..n)
         .into_par_iter()
-        .map(|i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() })
+        .map(|i| if computes(i) { input.own_carrier_row(i) } else { Default::default() })
         .collect();
     // second row: particles without carriers take their carrier-loaded neighbours' mean;
     // the flag says whether a carrier is within two rows (else the own stress balances)
     let load: Vec<(LoadRow, bool)> = (0..n)
         .into_par_iter()
         .map(|i| {
-            if !input.solid(i) || own[i].1 > 0.0 {
+            if !computes(i) || own[i].1 > 0.0 {
                 return (own[i].0.clone(), true);
             }
             let start = input.neighbours.offsets[i];
@@ -393,7 +419,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
         .map_init(
             || Accumulator::<Block>::new(n),
             |acc, i| {
-                if !input.solid(i) {
+                if !wanted(i) {
                     return Vec::new();
                 }
                 let li = input.correction[i];

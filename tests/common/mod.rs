@@ -42,3 +42,15 @@ pub fn patch_deviation(sim: &Simulation) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// The homogeneous lining's first failure on the 30 m lined tunnel (dx 0.3 m in the rock, the
+/// scene's fitted layers): `lined-tunnel-fracture` overrides, pressurized by events from the
+/// elastic design pressure 1.0 MPa to the first failure.
+pub const HOMOGENEOUS_LINING_30M: [&str; 6] = [
+    "domain.width=30.0",
+    "domain.height=30.0",
+    "domain.dx=0.3",
+    "materials.lining.weibull_shape=inf",
+    "fracture.pressure_start=1.0e6",
+    "fracture.max_failed=1",
+];

@@ -113,7 +113,7 @@ pub struct HourglassInput<'a> {
     /// ∇_i W_ij and W_ij of every pair (CSR order).
     pub pair_kernel: &'a [([f64; 2], f64)],
     /// Crack index + 1 crossed by every pair, 0 for none.
-    pub pair_crack: &'a [u16],
+    pub pair_crack: &'a [u32],
     /// Current positions (particles then ghosts).
     pub points: &'a [[f64; 2]],
     /// Positions when the stage began.
