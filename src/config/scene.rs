@@ -85,8 +85,8 @@ pub struct FractureSpec {
     /// held; 0 solves it on the whole model (exact for the discretisation, one factorisation
     /// per trial).
     pub release_radius: f64,
-    /// Whether a failed particle cuts the pairs of solids that run through it (a cracking
-    /// particle, `crate::sph::Simulation`'s pair cuts), so its two sides separate; the default
+    /// Whether a failed particle cuts the pairs of solids that cross its crack segment (a
+    /// cracking particle: `crate::sph::failure::crack_segment`), so its two sides separate; the default
     /// is on with `growth = "energy"`, whose release is that of a crack extension, and off with
     /// `growth = "strength"` (the paper: a failed particle only stops interacting).
     #[serde(skip_serializing_if = "Option::is_none")]
