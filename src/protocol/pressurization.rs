@@ -262,6 +262,11 @@ fn springline(sim: &Simulation) -> Option<[f64; 2]> {
     }
 }
 
+/// The scene's `fracture.growth` (strength where it has no `[fracture]`).
+fn growth(sim: &Simulation) -> CrackGrowth {
+    sim.model.scene.fracture.as_ref().map_or(CrackGrowth::Strength, |f| f.growth)
+}
+
 /// Sets the water pressure of every water particle and crack.
 fn set_water_pressure(sim: &mut Simulation, pressure: f64) {
     let p = &mut sim.model.particles;
@@ -393,8 +398,12 @@ impl Fracturing {
     /// Starts with nothing failed.
     pub fn new(sim: &Simulation) -> Fracturing {
         let step = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.pressure_step);
-        let growth = sim.model.scene.fracture.as_ref().map_or(CrackGrowth::Strength, |f| f.growth).name();
-        let result = FractureResult { protocol: "increments", growth, pressure_step: step, ..Default::default() };
+        let result = FractureResult {
+            protocol: "increments",
+            growth: growth(sim).name(),
+            pressure_step: step,
+            ..Default::default()
+        };
         Fracturing { result, pressure: 0.0, increment: 0 }
     }
 
@@ -443,7 +452,7 @@ impl Fracturing {
                 (mode != FailureMode::None).then(|| (i, mode, failure_index(&p.stress[i], strength)))
             })
             .collect();
-        let mut failing: Vec<(Failing, f64)> = if self.growth() == CrackGrowth::Energy && !violators.is_empty() {
+        let mut failing: Vec<(Failing, f64)> = if growth(sim) == CrackGrowth::Energy && !violators.is_empty() {
             energy::coupled(sim, self.pressure, violators)?
         } else {
             violators.into_iter().map(|(i, mode, index)| (Failing::by_strength(i, mode), index)).collect()
@@ -453,10 +462,6 @@ impl Fracturing {
             failing.retain(|f| f.1 >= top * (1.0 - TIE_TOLERANCE));
         }
         Ok(self.fail_these(sim, stage, failing.into_iter().map(|f| f.0).collect()))
-    }
-
-    fn growth(&self) -> CrackGrowth {
-        if self.result.growth == CrackGrowth::Energy.name() { CrackGrowth::Energy } else { CrackGrowth::Strength }
     }
 
     /// Fails the particles `failed` and the loose debris they leave, records them, lets water
