@@ -146,6 +146,10 @@ struct StudyOptions {
     /// Scene overrides of every job, e.g. --set domain.near_dx=0.1 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Do not run the fracturing jobs again with the strength criterion alone (by default a
+    /// scene that grows cracks by fracture energy is run both ways, side by side in the report).
+    #[arg(long)]
+    no_strength_only: bool,
 }
 
 #[derive(Subcommand)]
@@ -504,7 +508,7 @@ fn study(action: StudyAction) -> ExitCode {
         StudyError::Input(_) => BAD_INPUT,
         StudyError::Io(_) => 1,
     };
-    let spec_of = |o: &StudyOptions| StudySpec::new(&o.conditions, o.seeds, &o.set);
+    let spec_of = |o: &StudyOptions| StudySpec::new(&o.conditions, o.seeds, &o.set, !o.no_strength_only);
     let merged = |dir: &std::path::Path| -> ExitCode {
         match study::merge(dir) {
             Ok(m) => {

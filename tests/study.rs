@@ -1,7 +1,7 @@
 //! The Guzeng study's machinery on a reduced study (two conditions, two seeds, a coarse 30 m
-//! model): jobs → merge against the jobs' own summaries, a stopped study resumed without
-//! redoing anything, the Slurm script's body, and bad input (exit 2, nothing finished
-//! overwritten).
+//! model, each run by fracture energy and by strength alone): jobs → merge against the jobs' own
+//! summaries, a stopped study resumed without redoing anything, the Slurm script's body, and bad
+//! input (exit 2, nothing finished overwritten).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -91,8 +91,9 @@ fn a_reduced_study_through_jobs_merge_and_a_resumed_run() {
     let root = tempfile::tempdir().unwrap();
     let dir = root.path().join("study");
     let commands = job_commands(&dir);
-    // 2 conditions × (FEM, homogeneous, 2 seeds)
-    assert_eq!(commands.len(), 8);
+    // 2 conditions × (FEM, homogeneous, 2 seeds, and homogeneous and 2 seeds by strength alone)
+    assert_eq!(commands.len(), 14);
+    assert_eq!(commands.iter().filter(|c| c.contains("fracture.growth=\"strength\"")).count(), 6);
     for c in commands.iter().filter(|c| fem || !c.contains(" first-crack ")) {
         run_command(c);
     }
@@ -111,6 +112,18 @@ fn a_reduced_study_through_jobs_merge_and_a_resumed_run() {
             let command = commands.iter().find(|c| c.contains(&format!("/{condition}-{tag}-"))).unwrap();
             read_json(&output_of(command).join("summary.json"))
         };
+        // the strength-only twins, and the per-seed change of the failure pressure
+        let twins: Vec<Value> = ["seed1-strength", "seed2-strength"].iter().map(|t| summary(t)).collect();
+        for (twin, seed) in twins.iter().zip(["seed1", "seed2"]) {
+            assert_eq!(twin["fracture"]["growth"], "strength");
+            assert_eq!(summary(seed)["fracture"]["growth"], "energy");
+        }
+        let strength = &c["strength_only"];
+        let twin_failure: Vec<f64> =
+            twins.iter().map(|s| s["fracture"]["failure_pressure"].as_f64().unwrap()).collect();
+        assert_eq!(strength["seeds_finished"], 2);
+        assert_eq!(strength["failure"]["mean"].as_f64().unwrap(), mean(&twin_failure));
+        assert_eq!(strength["homogeneous"]["failure"], summary("homogeneous-strength")["fracture"]["failure_pressure"]);
         let seeds: Vec<Value> = ["seed1", "seed2"].iter().map(|t| summary(t)).collect();
         let pressure = |s: &Value, key: &str| s["fracture"][key].as_f64().unwrap();
         let initiation: Vec<f64> = seeds.iter().map(|s| pressure(s, "initiation_pressure")).collect();
@@ -119,6 +132,8 @@ fn a_reduced_study_through_jobs_merge_and_a_resumed_run() {
         assert_eq!(c["initiation"]["min"].as_f64().unwrap(), initiation.iter().copied().fold(f64::INFINITY, f64::min));
         assert_eq!(c["failure"]["mean"].as_f64().unwrap(), mean(&failure));
         assert_eq!(c["failure"]["max"].as_f64().unwrap(), failure.iter().copied().fold(0.0, f64::max));
+        let change: Vec<f64> = failure.iter().zip(&twin_failure).map(|(e, s)| e - s).collect();
+        assert_eq!(strength["failure_change"]["mean"].as_f64().unwrap(), mean(&change));
         assert_eq!(c["homogeneous"]["initiation"], summary("homogeneous")["fracture"]["initiation_pressure"]);
         let counted: u64 = seeds
             .iter()
@@ -148,7 +163,8 @@ fn a_reduced_study_through_jobs_merge_and_a_resumed_run() {
     // the same study stopped after half its jobs, then resumed with one thread per job
     let resumed = root.path().join("resumed");
     let half = job_commands(&resumed);
-    let ran_first: Vec<&String> = half.iter().take(4).filter(|c| fem || !c.contains(" first-crack ")).collect();
+    let ran_first: Vec<&String> =
+        half.iter().take(half.len() / 2).filter(|c| fem || !c.contains(" first-crack ")).collect();
     for c in &ran_first {
         run_command(c);
     }
@@ -205,7 +221,7 @@ fn the_slurm_script_runs_the_job_of_its_array_index() {
     let out = task(commands.len());
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("the study has 8 jobs"),
+        String::from_utf8_lossy(&out.stderr).contains("the study has 14 jobs"),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -238,7 +254,7 @@ fn bad_study_input_is_refused_and_overwrites_nothing() {
     // a merge before any job finished: the report says every job is missing
     let out = study(&["merge", &d]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(String::from_utf8(out.stdout).unwrap().matches("missing:").count(), 8);
+    assert_eq!(String::from_utf8(out.stdout).unwrap().matches("missing:").count(), 14);
     let report = std::fs::read_to_string(dir.join("study.json")).unwrap();
 
     // a corrupt summary

@@ -1,6 +1,7 @@
 //! The study's jobs: one fracturing run per (condition, Weibull seed), one with the homogeneous
-//! lining, and the FEM first crack per condition; each an independent command whose output is
-//! named by a hash of its scene.
+//! lining, the same runs with the strength criterion alone where the scene grows cracks by
+//! fracture energy, and the FEM first crack per condition; each an independent command whose
+//! output is named by a hash of its scene.
 
 use std::path::{Path, PathBuf};
 
@@ -8,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::StudyError;
 use super::conditions::{self, Condition};
-use crate::config::{Scene, builtin};
+use crate::config::{CrackGrowth, Scene, builtin};
 
 /// The fracturing scene every job starts from.
 pub const BASE_SCENE: &str = "lined-tunnel-fracture";
@@ -16,6 +17,9 @@ pub const BASE_SCENE: &str = "lined-tunnel-fracture";
 /// Overrides of every job: no VTU snapshots (a study keeps its summaries and failure maps; one
 /// job's snapshots would take 200 MB).
 const JOB_OUTPUT: &str = "output.stage_snapshots=false";
+
+/// The override of a strength-only job, applied last: the paper's criterion everywhere.
+const STRENGTH_ONLY: &str = "fracture.growth=\"strength\"";
 
 /// What a study runs: its conditions, the Weibull seeds per condition and the overrides of every
 /// job (e.g. the resolution). Kept as `study.toml` in the study's directory.
@@ -28,14 +32,28 @@ pub struct StudySpec {
     pub seeds: u64,
     /// `key=value` scene overrides of every job, applied after the condition's.
     pub overrides: Vec<String>,
+    /// Whether every fracturing run whose scene grows cracks by fracture energy is also run with
+    /// the strength criterion alone, so the report shows the two failure pressures side by side.
+    #[serde(default = "strength_only_by_default")]
+    pub strength_only: bool,
+}
+
+fn strength_only_by_default() -> bool {
+    true
 }
 
 /// The file of a study's directory that holds its spec.
 pub const SPEC_FILE: &str = "study.toml";
 
 impl StudySpec {
-    /// The spec of `--conditions`, `--seeds` and `--set`.
-    pub fn new(selection: &str, seeds: u64, overrides: &[String]) -> Result<StudySpec, StudyError> {
+    /// The spec of `--conditions`, `--seeds`, `--set` and (unless `--no-strength-only`) the
+    /// strength-only runs.
+    pub fn new(
+        selection: &str,
+        seeds: u64,
+        overrides: &[String],
+        strength_only: bool,
+    ) -> Result<StudySpec, StudyError> {
         if seeds == 0 {
             return Err(StudyError::Input("--seeds = 0: a study needs at least one Weibull seed".into()));
         }
@@ -44,6 +62,7 @@ impl StudySpec {
             conditions: conditions.iter().map(|c| c.id.to_string()).collect(),
             seeds,
             overrides: overrides.to_vec(),
+            strength_only,
         };
         spec.jobs()?;
         Ok(spec)
@@ -54,7 +73,9 @@ impl StudySpec {
         conditions::select(&self.conditions.join(",")).map_err(StudyError::Input)
     }
 
-    /// Every job, per condition: the FEM first crack, the homogeneous lining, the seeds.
+    /// Every job, per condition: the FEM first crack, the homogeneous lining, the seeds, then
+    /// the homogeneous lining and the seeds with the strength criterion alone (where the
+    /// scene's criterion is the fracture energy and the spec asks for them).
     pub fn jobs(&self) -> Result<Vec<Job>, StudyError> {
         let mut jobs = Vec::new();
         for condition in self.conditions()? {
@@ -63,6 +84,15 @@ impl StudySpec {
                 .chain((1..=self.seeds).map(JobKind::Weibull));
             for kind in kinds {
                 jobs.push(Job::new(&condition, kind, &self.overrides)?);
+            }
+            let by_energy =
+                jobs.last().and_then(|j| j.scene.fracture.as_ref()).map(|f| f.growth) == Some(CrackGrowth::Energy);
+            if self.strength_only && by_energy {
+                let kinds = std::iter::once(JobKind::HomogeneousStrengthOnly)
+                    .chain((1..=self.seeds).map(JobKind::WeibullStrengthOnly));
+                for kind in kinds {
+                    jobs.push(Job::new(&condition, kind, &self.overrides)?);
+                }
             }
         }
         Ok(jobs)
@@ -93,12 +123,13 @@ impl StudySpec {
             let there = StudySpec::read(dir)?;
             if &there != self {
                 return Err(StudyError::Input(format!(
-                    "{} holds another study ({} seeds, conditions {}, overrides [{}]); choose another --out \
+                    "{} holds another study ({} seeds, conditions {}, overrides [{}]{}); choose another --out \
                      or repeat that study's options",
                     path.display(),
                     there.seeds,
                     there.conditions.join(","),
-                    there.overrides.join(" ")
+                    there.overrides.join(" "),
+                    if there.strength_only { "" } else { ", --no-strength-only" }
                 )));
             }
             return Ok(());
@@ -118,6 +149,10 @@ pub enum JobKind {
     Homogeneous,
     /// The fracturing run with the Weibull lining of this seed.
     Weibull(u64),
+    /// The homogeneous run with the strength criterion alone (`fracture.growth = "strength"`).
+    HomogeneousStrengthOnly,
+    /// The run of this Weibull seed with the strength criterion alone.
+    WeibullStrengthOnly(u64),
 }
 
 impl JobKind {
@@ -127,7 +162,14 @@ impl JobKind {
             JobKind::FemFirstCrack => "fem".into(),
             JobKind::Homogeneous => "homogeneous".into(),
             JobKind::Weibull(seed) => format!("seed{seed}"),
+            JobKind::HomogeneousStrengthOnly => "homogeneous-strength".into(),
+            JobKind::WeibullStrengthOnly(seed) => format!("seed{seed}-strength"),
         }
+    }
+
+    /// Whether it runs the strength criterion alone in place of the scene's fracture energy.
+    pub fn is_strength_only(self) -> bool {
+        matches!(self, JobKind::HomogeneousStrengthOnly | JobKind::WeibullStrengthOnly(_))
     }
 }
 
@@ -150,11 +192,16 @@ impl Job {
     fn new(condition: &Condition, kind: JobKind, overrides: &[String]) -> Result<Job, StudyError> {
         let mut all = condition.overrides.clone();
         match kind {
-            JobKind::FemFirstCrack | JobKind::Homogeneous => all.push("materials.lining.weibull_shape=inf".into()),
-            JobKind::Weibull(seed) => all.push(format!("fracture.seed={seed}")),
+            JobKind::FemFirstCrack | JobKind::Homogeneous | JobKind::HomogeneousStrengthOnly => {
+                all.push("materials.lining.weibull_shape=inf".into())
+            }
+            JobKind::Weibull(seed) | JobKind::WeibullStrengthOnly(seed) => all.push(format!("fracture.seed={seed}")),
         }
         all.push(JOB_OUTPUT.into());
         all.extend(overrides.iter().cloned());
+        if kind.is_strength_only() {
+            all.push(STRENGTH_ONLY.into());
+        }
         let text = builtin::scene_text(BASE_SCENE).expect("the fracturing scene is built in");
         let scene = Scene::from_toml(text, &all)
             .map_err(|e| StudyError::Input(format!("condition {} ({}): {e}", condition.id, kind.tag())))?;
@@ -233,14 +280,14 @@ mod tests {
 
     #[test]
     fn every_condition_and_seed_is_one_job_with_its_own_scene() {
-        let spec = StudySpec::new("A", 3, &["domain.dx=0.6".into()]).unwrap();
+        let spec = StudySpec::new("A", 3, &["domain.dx=0.6".into()], true).unwrap();
         let jobs = spec.jobs().unwrap();
-        // 4 conditions × (FEM, homogeneous, 3 seeds)
-        assert_eq!(jobs.len(), 20);
+        // 4 conditions × (FEM, homogeneous, 3 seeds, and the last four by strength alone)
+        assert_eq!(jobs.len(), 36);
         let mut names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
         names.sort();
         names.dedup();
-        assert_eq!(names.len(), 20);
+        assert_eq!(names.len(), 36);
         let a1 = jobs.iter().find(|j| j.condition == "A1" && j.kind == JobKind::Weibull(2)).unwrap();
         assert!(a1.name.starts_with("A1-seed2-"), "{}", a1.name);
         match &a1.scene.case {
@@ -256,11 +303,28 @@ mod tests {
         assert_eq!(scene_hash(&fem.scene), scene_hash(&homogeneous.scene));
         let dir = Path::new("study");
         assert_ne!(fem.output(dir), homogeneous.output(dir));
+        // a strength-only twin differs from its seed's job in the criterion alone
+        let twin = jobs.iter().find(|j| j.condition == "A1" && j.kind == JobKind::WeibullStrengthOnly(2)).unwrap();
+        assert!(twin.name.starts_with("A1-seed2-strength-"), "{}", twin.name);
+        assert_eq!(a1.scene.fracture.as_ref().unwrap().growth, CrackGrowth::Energy);
+        let mut back = twin.scene.clone();
+        back.fracture.as_mut().unwrap().growth = CrackGrowth::Energy;
+        assert_eq!(scene_hash(&back), scene_hash(&a1.scene));
+    }
+
+    #[test]
+    fn strength_only_twins_only_where_the_scene_grows_by_energy_and_the_spec_asks() {
+        let count = |overrides: &[String], strength_only| {
+            StudySpec::new("base", 2, overrides, strength_only).unwrap().jobs().unwrap().len()
+        };
+        assert_eq!(count(&[], true), 7);
+        assert_eq!(count(&[], false), 4);
+        assert_eq!(count(&["fracture.growth=\"strength\"".into()], true), 4);
     }
 
     #[test]
     fn the_command_runs_the_job_and_quotes_what_the_shell_would_split() {
-        let spec = StudySpec::new("base", 1, &["domain.layout=\"lattice\"".into()]).unwrap();
+        let spec = StudySpec::new("base", 1, &["domain.layout=\"lattice\"".into()], true).unwrap();
         let jobs = spec.jobs().unwrap();
         let cmd = jobs[2].command(Path::new("/opt/iksph dir/iksph"), Path::new("out"));
         assert!(cmd.starts_with("'/opt/iksph dir/iksph' run lined-tunnel-fracture --set fracture.seed=1 "), "{cmd}");
@@ -271,19 +335,19 @@ mod tests {
 
     #[test]
     fn bad_specs_name_what_is_wrong() {
-        let e = StudySpec::new("all", 0, &[]).unwrap_err().to_string();
+        let e = StudySpec::new("all", 0, &[], true).unwrap_err().to_string();
         assert!(e.contains("--seeds = 0"), "{e}");
-        let e = StudySpec::new("A9", 1, &[]).unwrap_err().to_string();
+        let e = StudySpec::new("A9", 1, &[], true).unwrap_err().to_string();
         assert!(e.contains("\"A9\""), "{e}");
-        let e = StudySpec::new("base", 1, &["domain.dx=-1".into()]).unwrap_err().to_string();
+        let e = StudySpec::new("base", 1, &["domain.dx=-1".into()], true).unwrap_err().to_string();
         assert!(e.contains("domain.dx = -1"), "{e}");
     }
 
     #[test]
     fn the_hash_changes_with_the_scene() {
-        let jobs = StudySpec::new("base", 2, &[]).unwrap().jobs().unwrap();
+        let jobs = StudySpec::new("base", 2, &[], true).unwrap().jobs().unwrap();
         assert_ne!(scene_hash(&jobs[2].scene), scene_hash(&jobs[3].scene));
-        let again = StudySpec::new("base", 2, &[]).unwrap().jobs().unwrap();
+        let again = StudySpec::new("base", 2, &[], true).unwrap().jobs().unwrap();
         assert_eq!(jobs[3].name, again[3].name);
     }
 }

@@ -263,6 +263,44 @@ pub struct ConditionResult {
     pub homogeneous_vs_fem: Option<f64>,
     /// Every finished seed's run.
     pub runs: Vec<SeedRun>,
+    /// The same runs with the strength criterion alone, where the study ran them (its scene
+    /// grows cracks by fracture energy).
+    pub strength_only: Option<StrengthOnly>,
+}
+
+/// A condition's runs with the strength criterion alone (the paper's), beside its runs by
+/// fracture energy.
+#[derive(Debug, Clone, Serialize)]
+pub struct StrengthOnly {
+    /// Weibull seeds finished this way.
+    pub seeds_finished: usize,
+    /// Initiation pressure over the seeds (Pa).
+    pub initiation: Option<Stats>,
+    /// Failure pressure over the seeds that failed through during pressurization (Pa).
+    pub failure: Option<Stats>,
+    /// Failure − initiation pressure per seed (Pa).
+    pub gap: Option<Stats>,
+    /// Failure pressure by energy − by strength alone, over the seeds that failed through both
+    /// ways (Pa).
+    pub failure_change: Option<Stats>,
+    /// The homogeneous lining's run.
+    pub homogeneous: Option<RunResult>,
+    /// Every finished seed's run.
+    pub runs: Vec<SeedRun>,
+}
+
+/// The failure pressure of a run that failed through during pressurization.
+fn failure_in_pressurization(r: &RunResult) -> Option<f64> {
+    r.failure.filter(|_| r.initiation.is_some())
+}
+
+/// Initiation, failure and gap statistics of a condition's finished seeds.
+fn pressures(runs: &[SeedRun]) -> (Option<Stats>, Option<Stats>, Option<Stats>) {
+    let seeds = runs.iter().map(|r| &r.result);
+    let initiation: Vec<f64> = seeds.clone().filter_map(|r| r.initiation).collect();
+    let failure: Vec<f64> = seeds.clone().filter_map(failure_in_pressurization).collect();
+    let gap: Vec<f64> = seeds.filter_map(|r| Some(r.failure? - r.initiation?)).collect();
+    (Stats::of(&initiation), Stats::of(&failure), Stats::of(&gap))
 }
 
 /// One finished Weibull seed of a condition.
@@ -327,16 +365,17 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
             Some(Outcome::Run(r)) => Some(r.clone()),
             _ => None,
         };
-        let runs: Vec<SeedRun> = (1..=spec.seeds)
-            .filter_map(|seed| {
-                let job = of(JobKind::Weibull(seed))?.job.name.clone();
-                Some(SeedRun { seed, job, result: run(JobKind::Weibull(seed))? })
-            })
-            .collect();
+        let seed_runs = |kind: fn(u64) -> JobKind| -> Vec<SeedRun> {
+            (1..=spec.seeds)
+                .filter_map(|seed| {
+                    let job = of(kind(seed))?.job.name.clone();
+                    Some(SeedRun { seed, job, result: run(kind(seed))? })
+                })
+                .collect()
+        };
+        let runs = seed_runs(JobKind::Weibull);
         let seeds: Vec<&RunResult> = runs.iter().map(|r| &r.result).collect();
-        let initiation: Vec<f64> = seeds.iter().filter_map(|r| r.initiation).collect();
-        let failure: Vec<f64> = seeds.iter().filter_map(|r| r.failure.filter(|_| r.initiation.is_some())).collect();
-        let gap: Vec<f64> = seeds.iter().filter_map(|r| Some(r.failure? - r.initiation?)).collect();
+        let (initiation, failure, gap) = pressures(&runs);
         let mut initiation_zones = BTreeMap::new();
         let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
         for r in seeds.iter() {
@@ -360,6 +399,26 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
                 (Some(p), Some(q)) if q > 0.0 => Some((p - q) / q),
                 _ => None,
             };
+        let strength_only = of(JobKind::HomogeneousStrengthOnly).map(|_| {
+            let strength_runs = seed_runs(JobKind::WeibullStrengthOnly);
+            let (initiation, failure, gap) = pressures(&strength_runs);
+            let change: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| {
+                    let twin = strength_runs.iter().find(|s| s.seed == r.seed)?;
+                    Some(failure_in_pressurization(&r.result)? - failure_in_pressurization(&twin.result)?)
+                })
+                .collect();
+            StrengthOnly {
+                seeds_finished: strength_runs.len(),
+                initiation,
+                failure,
+                gap,
+                failure_change: Stats::of(&change),
+                homogeneous: run(JobKind::HomogeneousStrengthOnly),
+                runs: strength_runs,
+            }
+        });
         let seed_one = of(JobKind::Weibull(1)).expect("every condition has a first seed");
         out.push(ConditionResult {
             id: condition.id.to_string(),
@@ -367,9 +426,9 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
             parameters: Parameters::of(&seed_one.job),
             seeds_finished: seeds.len(),
             seeds: spec.seeds as usize,
-            initiation: Stats::of(&initiation),
-            failure: Stats::of(&failure),
-            gap: Stats::of(&gap),
+            initiation,
+            failure,
+            gap,
             initiation_zones,
             counts,
             failed_before_pressurization: Stats::of(&before),
@@ -381,6 +440,7 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
             fem,
             homogeneous_vs_fem,
             runs,
+            strength_only,
         });
     }
     Ok(out)

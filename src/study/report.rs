@@ -10,8 +10,9 @@ use serde::Serialize;
 
 use super::StudyError;
 use super::conditions::{BASE, Series};
-use super::jobs::{BASE_SCENE, StudySpec};
-use super::merge::{ConditionResult, JobState, Outcome, Stats};
+use super::jobs::{BASE_SCENE, JobKind, StudySpec};
+use super::merge::{ConditionResult, JobState, Outcome, RunResult, Stats, StrengthOnly};
+use crate::config::CrackGrowth;
 use crate::io::run::FAILURE_MODE_NAMES;
 use crate::report::html::markdown_to_html;
 use crate::report::plot::{self, CategoryPanel, MapOptions, Series as Line, SeriesStyle};
@@ -61,6 +62,9 @@ pub struct StudyReport {
     pub spec: StudySpec,
     /// The scene every job starts from.
     pub base_scene: &'static str,
+    /// What grows the cracks of its fracturing runs (`fracture.growth`; the strength-only runs
+    /// beside them excepted).
+    pub crack_growth: CrackGrowth,
     /// Jobs finished.
     pub jobs_finished: usize,
     /// Jobs in the spec.
@@ -103,6 +107,11 @@ pub fn write(
     let report = StudyReport {
         spec: spec.clone(),
         base_scene: BASE_SCENE,
+        crack_growth: states
+            .iter()
+            .find(|s| s.job.kind == JobKind::Homogeneous)
+            .and_then(|s| Some(s.job.scene.fracture.as_ref()?.growth))
+            .unwrap_or_default(),
         jobs_finished: states.iter().filter(|s| s.outcome.is_some()).count(),
         jobs: states.len(),
         findings: findings(&conditions),
@@ -272,6 +281,7 @@ fn figures(dir: &Path, report: &StudyReport) -> Result<Vec<(String, String)>, St
             get(&|c| c.failure.map(|s| s.max)),
             get(&|c| c.homogeneous.as_ref()?.initiation),
             get(&|c| c.fem.as_ref()?.pressure),
+            get(&|c| c.strength_only.as_ref()?.failure.map(|s| s.mean)),
         ];
         let labels = [
             ("initiation, Weibull mean", SeriesStyle::LinePoints),
@@ -282,6 +292,7 @@ fn figures(dir: &Path, report: &StudyReport) -> Result<Vec<(String, String)>, St
             ("failure min / max", SeriesStyle::Dashed),
             ("initiation, homogeneous", SeriesStyle::LinePoints),
             ("FEM first crack (homogeneous)", SeriesStyle::LinePoints),
+            ("failure, Weibull mean, strength criterion alone", SeriesStyle::LinePoints),
         ];
         let lines: Vec<Line> = labels.iter().zip(&columns).map(|((l, s), y)| Line::new(l, &x, y, *s)).collect();
         let file = format!("critical-{}.png", series.letter());
@@ -426,6 +437,22 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
          first link the inner and the outer lining boundary. Pressures found by events (exact for the discretisation). \
          The FEM first crack is the homogeneous lining's (fenics_ref first-crack).\n"
     );
+    let by_strength_too = report.conditions.iter().any(|c| c.strength_only.is_some());
+    let _ = writeln!(
+        md,
+        "Crack growth: {}.\n",
+        match (report.crack_growth, by_strength_too) {
+            (CrackGrowth::Energy, true) => {
+                "by fracture energy at crack fronts (coupled criterion, strength alone elsewhere); every fracturing run \
+                 is repeated with the paper's strength criterion alone, beside it in the curves and in 'Crack growth'"
+            }
+            (CrackGrowth::Energy, false) => {
+                "by fracture energy at crack fronts (coupled criterion, strength alone elsewhere); the runs with the \
+                 strength criterion alone were left out (`--no-strength-only`)"
+            }
+            (CrackGrowth::Strength, _) => "by the paper's strength criterion alone (`fracture.growth = \"strength\"`)",
+        }
+    );
     let _ = writeln!(md, "## Critical pressures\n");
     for (file, caption) in figures.iter().filter(|f| f.0.starts_with("critical")) {
         let _ = writeln!(md, "![{caption}]({file})\n");
@@ -508,6 +535,9 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
         let row: Vec<String> = zones.iter().map(|z| opt_mpa(f.zones.get(*z).copied().flatten())).collect();
         let _ = writeln!(md, "| {} | {} |", c.id, row.join(" | "));
     }
+    if by_strength_too {
+        strength_only_section(&mut md, &report.conditions);
+    }
     let _ = writeln!(md, "\n## The paper's findings, checked\n");
     let _ = writeln!(md, "Compared, not tuned to: where ours differ, they say so.\n");
     let _ = writeln!(md, "| the paper | ours | what ours show | the FEM |");
@@ -530,16 +560,20 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
     for (file, caption) in figures.iter().filter(|f| f.0 == "sensitivity.png") {
         let _ = writeln!(md, "![{caption}]({file})\n");
     }
-    let _ = writeln!(md, "| condition | initiation | failure | homogeneous initiation | FEM first crack |");
-    let _ = writeln!(md, "|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| condition | initiation | failure | failure, strength alone | homogeneous initiation | FEM first crack |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
     for c in report.conditions.iter().filter(|c| [BASE, "S1", "S2"].contains(&c.id.as_str())) {
         let _ = writeln!(
             md,
-            "| {} {} | {} | {} | {} | {} |",
+            "| {} {} | {} | {} | {} | {} | {} |",
             c.id,
             c.label,
             stats_mpa(&c.initiation),
             stats_mpa(&c.failure),
+            c.strength_only.as_ref().map_or("–".into(), |s| stats_mpa(&s.failure)),
             opt_mpa(c.homogeneous.as_ref().and_then(|h| h.initiation)),
             opt_mpa(c.fem.as_ref().and_then(|f| f.pressure))
         );
@@ -580,6 +614,43 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
     md
 }
 
+/// The failure pressures by fracture energy beside those by the strength criterion alone.
+fn strength_only_section(md: &mut String, conditions: &[ConditionResult]) {
+    let _ = writeln!(md, "\n## Crack growth: fracture energy against the strength criterion alone\n");
+    let _ = writeln!(
+        md,
+        "The same jobs run both ways. Initiation from a smooth field is decided by strength in both, so the two \
+         initiations differ only where the lining stage left damage for the first failure to grow from; the failure \
+         pressure shows what the fracture energy changes in the growth. Pressures in MPa, mean ± s.d. [min, max] over \
+         the finished seeds; the change is per seed, energy − strength alone.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| condition | seeds (energy / strength) | initiation, energy | initiation, strength alone | failure, energy | \
+         failure, strength alone | failure change | homogeneous failure, energy / strength alone |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for c in conditions {
+        let Some(s) = &c.strength_only else { continue };
+        let failure = |h: &Option<RunResult>| opt_mpa(h.as_ref().and_then(|h| h.failure));
+        let _ = writeln!(
+            md,
+            "| {} {} | {} / {} | {} | {} | {} | {} | {} | {} / {} |",
+            c.id,
+            c.label,
+            c.seeds_finished,
+            s.seeds_finished,
+            stats_mpa(&c.initiation),
+            stats_mpa(&s.initiation),
+            stats_mpa(&c.failure),
+            stats_mpa(&s.failure),
+            s.failure_change.map_or("–".into(), |d| format!("{:+.3} ± {:.3}", d.mean / 1e6, d.sd / 1e6)),
+            failure(&c.homogeneous),
+            failure(&s.homogeneous)
+        );
+    }
+}
+
 /// `study.csv`: one row per condition.
 fn csv(report: &StudyReport) -> String {
     let mut out = String::from(
@@ -587,12 +658,16 @@ fn csv(report: &StudyReport) -> String {
          initiation_mean_Pa,initiation_sd_Pa,initiation_min_Pa,initiation_max_Pa,\
          failure_mean_Pa,failure_sd_Pa,failure_min_Pa,failure_max_Pa,gap_mean_Pa,\
          failed_before_pressurization_mean,homogeneous_initiation_Pa,homogeneous_failure_Pa,\
-         fem_first_crack_Pa,fem_zone,fem_mode,homogeneous_vs_fem\n",
+         fem_first_crack_Pa,fem_zone,fem_mode,homogeneous_vs_fem,\
+         strength_only_seeds_finished,strength_only_initiation_mean_Pa,strength_only_failure_mean_Pa,\
+         strength_only_failure_sd_Pa,strength_only_failure_min_Pa,strength_only_failure_max_Pa,\
+         failure_change_mean_Pa,strength_only_homogeneous_failure_Pa\n",
     );
     let num = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:?}"));
     for c in &report.conditions {
         let p = &c.parameters;
         let s = |s: &Option<Stats>, f: fn(&Stats) -> f64| num(s.as_ref().map(f));
+        let strength = |f: &dyn Fn(&StrengthOnly) -> Option<f64>| num(c.strength_only.as_ref().and_then(f));
         let fields = [
             c.id.clone(),
             format!("\"{}\"", c.label.replace('"', "\"\"")),
@@ -619,6 +694,14 @@ fn csv(report: &StudyReport) -> String {
             c.fem.as_ref().and_then(|f| f.zone.clone()).unwrap_or_default(),
             c.fem.as_ref().and_then(|f| f.mode.clone()).unwrap_or_default(),
             num(c.homogeneous_vs_fem),
+            c.strength_only.as_ref().map_or(String::new(), |t| t.seeds_finished.to_string()),
+            strength(&|t| t.initiation.map(|s| s.mean)),
+            strength(&|t| t.failure.map(|s| s.mean)),
+            strength(&|t| t.failure.map(|s| s.sd)),
+            strength(&|t| t.failure.map(|s| s.min)),
+            strength(&|t| t.failure.map(|s| s.max)),
+            strength(&|t| t.failure_change.map(|s| s.mean)),
+            strength(&|t| t.homogeneous.as_ref()?.failure),
         ];
         out.push_str(&fields.join(","));
         out.push('\n');
