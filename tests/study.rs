@@ -148,6 +148,14 @@ fn a_reduced_study_through_jobs_merge_and_a_resumed_run() {
             .map(|n| n.as_u64().unwrap())
             .sum();
         assert_eq!(reported, counted);
+        // which criterion governed each failure, as the runs recorded it
+        for (seed, run) in seeds.iter().zip(c["runs"].as_array().unwrap()) {
+            let failures = seed["fracture"]["failures"].as_array().unwrap();
+            for criterion in ["strength", "energy"] {
+                let n = failures.iter().filter(|f| f["criterion"] == criterion).count() as u64;
+                assert_eq!(run["result"]["criteria"][criterion].as_u64().unwrap_or(0), n, "{criterion}");
+            }
+        }
         if fem {
             let command = commands.iter().find(|c| c.contains(&format!("/{condition}-fem-"))).unwrap();
             let first_crack = read_json(&output_of(command));

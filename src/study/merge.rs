@@ -27,6 +27,8 @@ pub struct RunResult {
     pub failed_through_before_pressurization: Option<String>,
     /// Failed particles per zone and mode ("tensile", "shear", "detached").
     pub counts: BTreeMap<String, BTreeMap<String, usize>>,
+    /// Failures per criterion that governed them ("strength", "energy", "debris").
+    pub criteria: BTreeMap<String, usize>,
     /// Why the pressurization stopped.
     pub stopped_by: String,
     /// Wall time of the job (s).
@@ -179,6 +181,11 @@ fn read_output(job: &Job, path: &Path) -> Result<Outcome, StudyError> {
                 }
                 counts.insert(zone.replace('_', "-"), per);
             }
+            let mut criteria = BTreeMap::new();
+            for failure in f["failures"].as_array().ok_or_else(|| bad("fracture.failures missing"))? {
+                let criterion = failure["criterion"].as_str().ok_or_else(|| bad("a failure without its criterion"))?;
+                *criteria.entry(criterion.to_string()).or_insert(0) += 1;
+            }
             let first = &f["first_failure"];
             Ok(Outcome::Run(RunResult {
                 initiation: number(f, "initiation_pressure")?,
@@ -188,6 +195,7 @@ fn read_output(job: &Job, path: &Path) -> Result<Outcome, StudyError> {
                 failed_before_pressurization: count(f, "failed_before_pressurization")?,
                 failed_through_before_pressurization: text(&f["failed_through_before_pressurization"]),
                 counts,
+                criteria,
                 stopped_by: f["stopped_by"].as_str().unwrap_or_default().to_string(),
                 wall_time_s: number(&v, "wall_time_s")?.ok_or_else(|| bad("wall_time_s missing"))?,
                 threads: count(&v, "threads")?,

@@ -627,15 +627,19 @@ fn strength_only_section(md: &mut String, conditions: &[ConditionResult]) {
     let _ = writeln!(
         md,
         "| condition | seeds (energy / strength) | initiation, energy | initiation, strength alone | failure, energy | \
-         failure, strength alone | failure change | homogeneous failure, energy / strength alone |"
+         failure, strength alone | failure change | failures governed by the energy | homogeneous failure, \
+         energy / strength alone |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for c in conditions {
         let Some(s) = &c.strength_only else { continue };
         let failure = |h: &Option<RunResult>| opt_mpa(h.as_ref().and_then(|h| h.failure));
+        let by = |criterion: &str| c.runs.iter().map(|r| r.result.criteria.get(criterion).copied().unwrap_or(0)).sum();
+        let all: usize = c.runs.iter().map(|r| r.result.criteria.values().sum::<usize>()).sum();
+        let energy: usize = by("energy");
         let _ = writeln!(
             md,
-            "| {} {} | {} / {} | {} | {} | {} | {} | {} | {} / {} |",
+            "| {} {} | {} / {} | {} | {} | {} | {} | {} | {energy} of {all} | {} / {} |",
             c.id,
             c.label,
             c.seeds_finished,
