@@ -2,6 +2,8 @@
 //! equilibrium of `solver.method = "direct"` and of relaxation at a tight tolerance (1e-7) agree
 //! in stress to 1e-4 relative L2; the direct solve reaches round-off in a few iterations.
 
+mod common;
+
 use iksph::config::{Scene, builtin};
 use iksph::model::Model;
 use iksph::protocol::{self, Silent};
@@ -113,4 +115,39 @@ fn the_direct_solve_gives_the_same_numbers_on_one_and_two_threads() {
     let (one, two) = (on(1), on(2));
     assert_eq!(one.model.particles.stress, two.model.particles.stress);
     assert_eq!(one.model.particles.position, two.model.particles.position);
+}
+
+/// `solver.factor_reuse`: after failures the factor of an earlier topology preconditions GMRES
+/// on the new K; the fracturing run gives the same failures at the same pressures as one that
+/// factorises every topology anew (the 30 m homogeneous lining, its first six failures).
+#[test]
+fn a_kept_factor_gives_the_failures_of_a_fresh_one() {
+    let fracture = |reuse: bool| {
+        let mut o: Vec<String> = common::HOMOGENEOUS_LINING_30M.iter().map(|s| s.to_string()).collect();
+        o.retain(|s| !s.starts_with("fracture.max_failed"));
+        o.push("fracture.max_failed=6".into());
+        o.push(format!("solver.factor_reuse={reuse}"));
+        let scene = Scene::from_toml(builtin::scene_text("lined-tunnel-fracture").unwrap(), &o).expect("valid scene");
+        let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+        let outcome = protocol::run(&mut sim, &mut Silent);
+        assert!(outcome.error.is_none(), "{:?}", outcome.error);
+        (outcome.stages, outcome.fracture.expect("a fracture result"))
+    };
+    let (kept_stages, kept) = fracture(true);
+    let (fresh_stages, fresh) = fracture(false);
+    let ages = |stages: &[protocol::StageSummary]| -> Vec<u64> {
+        stages.iter().filter_map(|s| Some(s.direct.as_ref()?.factor_age)).collect()
+    };
+    println!("factor ages: kept {:?}, fresh {:?}", ages(&kept_stages), ages(&fresh_stages));
+    assert!(ages(&kept_stages).iter().any(|&a| a > 0), "no solve kept a factor");
+    assert!(ages(&fresh_stages).iter().all(|&a| a == 0));
+    assert_eq!(kept.failures.len(), fresh.failures.len());
+    let most = kept.failures.iter().zip(&fresh.failures).map(|(a, b)| (a.pressure / b.pressure - 1.0).abs());
+    println!("largest relative difference of a failure pressure: {:.1e}", most.fold(0.0, f64::max));
+    for (a, b) in kept.failures.iter().zip(&fresh.failures) {
+        // the same particle, the pressure within GMRES's linear tolerance 1e-6 (Newton takes both
+        // to round-off; measured: the same to the last digit here and on the 60 m model)
+        assert_eq!(a.particle, b.particle);
+        assert!((a.pressure - b.pressure).abs() <= 1e-6 * b.pressure, "{} against {}", a.pressure, b.pressure);
+    }
 }

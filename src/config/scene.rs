@@ -277,6 +277,10 @@ impl Domain {
     }
 }
 
+fn is_true(b: &bool) -> bool {
+    *b
+}
+
 fn is_zero(n: &usize) -> bool {
     *n == 0
 }
@@ -470,6 +474,11 @@ pub struct SolverSettings {
     /// How quasi-static stages are solved: "direct" (default) or "relaxation"; dynamic and
     /// paper-steps runs always step in time.
     pub method: Method,
+    /// With the direct solve: after a topology change (failures), keep the factor of an
+    /// earlier topology as the preconditioner of GMRES on the new K while it converges within
+    /// `crate::protocol::direct::STALE_FACTOR_ITERATIONS`, instead of factorising anew.
+    #[serde(skip_serializing_if = "is_true")]
+    pub factor_reuse: bool,
     /// Duration of each stage in dynamic mode (s).
     pub duration: f64,
     /// Steps of each stage in `paper-steps` mode (the last entry repeats).
@@ -507,6 +516,7 @@ impl Default for SolverSettings {
             energy: false,
             mode: Mode::QuasiStatic,
             method: Method::Direct,
+            factor_reuse: true,
             duration: 0.0,
             stage_steps: vec![4000, 1000, 1000, 4000],
             damping: Damping::Viscous,

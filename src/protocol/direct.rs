@@ -11,7 +11,10 @@
 //! 60 m lined tunnel at dx 0.3 m this took the factorisation from 9–13 s (Cholesky of the
 //! symmetric part of K; LU of K: 16–24 s at dx 0.6 m) to 4–5 s. Without hourglass control
 //! and with K symmetric, K itself is factorised and solved directly. The factorisation is
-//! reused while the topology holds (the pressure increments and events of fracturing).
+//! reused while the topology holds (the pressure increments and events of fracturing), and
+//! after a topology change (failures) it stays the preconditioner of GMRES on the new K while
+//! that converges within [`STALE_FACTOR_ITERATIONS`] (`solver.factor_reuse`): the failures
+//! change K in a few rows, a low-rank change that GMRES resolves in a few more iterations.
 //!
 //! Rigid modes that no support holds (a model without rollers or fixed edges, cases.md's
 //! crack block) are pinned: one particle near the centre holds the translations and one far
@@ -50,6 +53,15 @@ pub const PRECONDITIONED: &str = "gmres on K, cholesky of the compact symmetric 
 pub const SYMMETRIC_PART: &str = "gmres on K, cholesky of the energy hessian";
 /// ‖K φ‖ / (max K_ii ‖φ‖) below which a rigid mode φ of a body is free.
 const FREE_MODE: f64 = 1e-8;
+/// GMRES iterations of one linear solve with a factor of K itself (or its compact part).
+const GMRES_MAX_ITERATIONS: usize = 300;
+/// GMRES iterations of one linear solve within which the factor of an earlier topology stays
+/// the preconditioner of the new K (`solver.factor_reuse`); a solve that needs more factorises
+/// K anew and starts again, and a kept factor whose last solves needed more than three
+/// quarters of this is not kept again. Measured on the 60 m lined tunnel (88 600 unknowns): a
+/// factorisation costs about 40 GMRES iterations, a fresh factor needs 8 per linear solve and a
+/// topology change 2–3 solves, so a kept factor pays while it needs fewer than about 20.
+pub const STALE_FACTOR_ITERATIONS: usize = 20;
 
 /// What one direct solve did (in `summary.json` with each stage).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -66,8 +78,13 @@ pub struct DirectReport {
     pub pinned_modes: usize,
     /// Whether the factorisation of an earlier solve (same topology) was reused.
     pub reused_factorization: bool,
+    /// Topology changes since the factor was computed: 0 for a factor of this K, more where
+    /// the factor of an earlier topology preconditions GMRES on it (`solver.factor_reuse`).
+    pub factor_age: u64,
     /// Newton iterations (one back-substitution and one force evaluation each).
     pub iterations: u64,
+    /// GMRES iterations of all the Newton iterations (0 where K's own factor solves directly).
+    pub linear_iterations: usize,
     /// ‖f − K u‖/‖f‖ of the last linear solve.
     pub linear_residual: f64,
     /// Assembly of K (s).
@@ -98,7 +115,20 @@ pub struct Factorised {
     /// Mass of each solid particle, zero elsewhere (the weight of the rigid modes).
     mass: Vec<f64>,
     factor: Factor,
+    /// The numbering of the factor's unknowns: `unknown` of the topology it was computed for.
+    factor_unknown: Vec<[usize; 2]>,
+    factor_unknowns: usize,
+    /// The most GMRES iterations one linear solve with this factor has needed.
+    most_linear_iterations: usize,
     report: DirectReport,
+}
+
+/// The unknowns of a topology: their numbering, the free rigid modes and the pinned ones.
+struct Numbering {
+    unknown: Vec<[usize; 2]>,
+    unknowns: usize,
+    free_modes: Vec<Vec<[f64; 2]>>,
+    pinned_modes: usize,
 }
 
 /// The three rigid modes (x, y translation, rotation about the centroid) over `members`, in
@@ -197,13 +227,67 @@ pub(super) fn remove_modes(v: &mut [[f64; 2]], modes: &[Vec<[f64; 2]>], mass: &[
 impl Factorised {
     /// Assembles and factorises K at the current state of `sim` (stage `stage` for errors).
     pub fn new(sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
+        let (stiffness, assembly_s) = Self::assemble(sim);
+        let started = Instant::now();
+        let numbering = Self::numbering(sim, &stiffness, stage)?;
+        let (factor, factorization) = Self::factor(sim, stage, &stiffness, &numbering)?;
+        let factorization_s = started.elapsed().as_secs_f64();
+        Ok(Self::with_factor(sim, stiffness, numbering, factor, factorization, assembly_s, factorization_s))
+    }
+
+    /// Assembles K at the current state of `sim` and keeps `earlier`'s factor (of an earlier
+    /// topology of the same model) as its preconditioner, where that factor's unknowns cover
+    /// the new ones; else factorises K as [`Factorised::new`]. A solve on which the kept factor
+    /// stops paying off factorises K then (`STALE_FACTOR_ITERATIONS`).
+    pub fn updated(earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
+        let (stiffness, assembly_s) = Self::assemble(sim);
+        let numbering = Self::numbering(sim, &stiffness, stage)?;
+        let covered = numbering.free_modes.len() == earlier.free_modes.len()
+            && numbering.unknown.len() == earlier.factor_unknown.len()
+            && numbering
+                .unknown
+                .iter()
+                .zip(&earlier.factor_unknown)
+                .all(|(new, old)| (0..2).all(|a| new[a] == usize::MAX || old[a] != usize::MAX));
+        let exhausted =
+            earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
+        if !covered || exhausted {
+            drop(earlier);
+            let started = Instant::now();
+            let (factor, factorization) = Self::factor(sim, stage, &stiffness, &numbering)?;
+            let factorization_s = started.elapsed().as_secs_f64();
+            return Ok(Self::with_factor(
+                sim,
+                stiffness,
+                numbering,
+                factor,
+                factorization,
+                assembly_s,
+                factorization_s,
+            ));
+        }
+        let Factorised { factor, factor_unknown, factor_unknowns, most_linear_iterations, report, .. } = earlier;
+        let mut out = Self::with_factor(sim, stiffness, numbering, factor, report.factorization, assembly_s, 0.0);
+        out.factor_unknown = factor_unknown;
+        out.factor_unknowns = factor_unknowns;
+        out.most_linear_iterations = most_linear_iterations;
+        out.report.factor_age = report.factor_age + 1;
+        Ok(out)
+    }
+
+    /// K at the current state of `sim` and the time its assembly took (s).
+    fn assemble(sim: &Simulation) -> (Stiffness, f64) {
         // faer's parallel kernels split their sums by the parallelism they are given, not by the
         // pool they run on: a fixed degree keeps the results independent of `solver.threads`
         faer::set_global_parallelism(faer::Par::rayon(2));
         let started = Instant::now();
         let stiffness = sim.stiffness();
-        let assembly_s = started.elapsed().as_secs_f64();
-        let started = Instant::now();
+        (stiffness, started.elapsed().as_secs_f64())
+    }
+
+    /// The unknowns of the current topology: solids less the pins of the free rigid modes; a
+    /// free body other than a model without supports is singular.
+    fn numbering(sim: &Simulation, stiffness: &Stiffness, stage: &str) -> Result<Numbering, SolverError> {
         let p = &sim.model.particles;
         let n = p.len();
         let diagonal = |i: usize| stiffness.block(i, i).map_or(0.0, |b| b[0][0].abs().max(b[1][1].abs()));
@@ -211,7 +295,7 @@ impl Factorised {
         let mut free_modes = Vec::new();
         let mut pinned_modes = 0;
         let free_body = !sim.model.boundary.restrains_rigid_motion();
-        for (b, body) in bodies(&stiffness, &p.phase).iter().enumerate() {
+        for (b, body) in bodies(stiffness, &p.phase).iter().enumerate() {
             let scale = body.iter().map(|&i| diagonal(i)).fold(0.0, f64::max);
             let free: Vec<Vec<[f64; 2]>> = rigid_modes(sim, body)
                 .into_iter()
@@ -254,6 +338,17 @@ impl Factorised {
                 }
             }
         }
+        Ok(Numbering { unknown, unknowns, free_modes, pinned_modes })
+    }
+
+    /// The factor of K (or of its compact symmetric part) in `numbering`, and its label.
+    fn factor(
+        sim: &Simulation,
+        stage: &str,
+        stiffness: &Stiffness,
+        numbering: &Numbering,
+    ) -> Result<(Factor, &'static str), SolverError> {
+        let (unknown, unknowns) = (&numbering.unknown, numbering.unknowns);
         let asymmetry = stiffness.asymmetry();
         // The factor: Cholesky of K where K is symmetric and has no hourglass coupling beyond two
         // kernel radii; else of the symmetric part ½(P + Pᵀ) of the compact stiffness P (K less
@@ -264,16 +359,16 @@ impl Factorised {
         // where the compact part is not positive definite (the crack block's), the symmetric
         // energy Hessian (K without the unsymmetric terms) of the full stencil
         let factored = if exact {
-            Self::cholesky(&stiffness, &unknown, unknowns, true).map(|llt| (llt, "cholesky"))
+            Self::cholesky(stiffness, unknown, unknowns, true).map(|llt| (llt, "cholesky"))
         } else {
-            Self::cholesky(&sim.preconditioner_stiffness(true), &unknown, unknowns, false)
+            Self::cholesky(&sim.preconditioner_stiffness(true), unknown, unknowns, false)
                 .map(|llt| (llt, PRECONDITIONED))
                 .or_else(|_| {
-                    Self::cholesky(&sim.preconditioner_stiffness(false), &unknown, unknowns, true)
+                    Self::cholesky(&sim.preconditioner_stiffness(false), unknown, unknowns, true)
                         .map(|llt| (llt, SYMMETRIC_PART))
                 })
         };
-        let (factor, factorization) = match factored {
+        Ok(match factored {
             Ok((llt, label)) => (Factor::Cholesky(llt), label),
             Err(e) if exact => {
                 let what =
@@ -281,30 +376,78 @@ impl Factorised {
                 return Err(singular(sim, stage, &[], &what));
             }
             Err(_) => {
-                let (col_ptr, row_idx, values) = Self::columns(&stiffness, &unknown, |_, _| true, |_, _, _, _, v| v);
+                let (col_ptr, row_idx, values) = Self::columns(stiffness, unknown, |_, _| true, |_, _, _, _, v| v);
                 let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, col_ptr, None, row_idx);
                 let lu = SparseColMat::new(symbolic, values)
                     .sp_lu()
                     .map_err(|e| singular(sim, stage, &[], &format!("K is singular ({e:?})")))?;
                 (Factor::Lu(Box::new(lu)), "lu")
             }
-        };
+        })
+    }
+
+    /// The factorised stiffness of the current topology of `sim` with `factor` in its own
+    /// numbering (the caller changes that for a kept factor).
+    fn with_factor(
+        sim: &Simulation,
+        stiffness: Stiffness,
+        numbering: Numbering,
+        factor: Factor,
+        factorization: &'static str,
+        assembly_s: f64,
+        factorization_s: f64,
+    ) -> Factorised {
+        let p = &sim.model.particles;
+        let Numbering { unknown, unknowns, free_modes, pinned_modes } = numbering;
         let report = DirectReport {
             factorization,
             unknowns,
             non_zeros: stiffness.non_zeros(),
-            asymmetry,
+            asymmetry: stiffness.asymmetry(),
             pinned_modes,
             reused_factorization: false,
+            factor_age: 0,
             iterations: 0,
+            linear_iterations: 0,
             linear_residual: 0.0,
             assembly_s,
-            factorization_s: started.elapsed().as_secs_f64(),
+            factorization_s,
             solve_s: 0.0,
         };
-        let mass = (0..n).map(|i| if p.phase[i] == Phase::Solid { p.mass[i] } else { 0.0 }).collect();
-        let topology_version = sim.topology_version();
-        Ok(Factorised { topology_version, stiffness, unknown, unknowns, free_modes, mass, factor, report })
+        let mass = (0..p.len()).map(|i| if p.phase[i] == Phase::Solid { p.mass[i] } else { 0.0 }).collect();
+        Factorised {
+            topology_version: sim.topology_version(),
+            stiffness,
+            factor_unknown: unknown.clone(),
+            factor_unknowns: unknowns,
+            most_linear_iterations: 0,
+            unknown,
+            unknowns,
+            free_modes,
+            mass,
+            factor,
+            report,
+        }
+    }
+
+    /// Factorises this topology's K anew (the kept factor of an earlier one stopped paying off).
+    fn refactor(&mut self, sim: &Simulation, stage: &str) -> Result<(), SolverError> {
+        let started = Instant::now();
+        let numbering = Numbering {
+            unknown: self.unknown.clone(),
+            unknowns: self.unknowns,
+            free_modes: self.free_modes.clone(),
+            pinned_modes: self.report.pinned_modes,
+        };
+        let (factor, factorization) = Self::factor(sim, stage, &self.stiffness, &numbering)?;
+        self.factor = factor;
+        self.factor_unknown = numbering.unknown;
+        self.factor_unknowns = numbering.unknowns;
+        self.report.factorization = factorization;
+        self.report.factor_age = 0;
+        self.most_linear_iterations = 0;
+        self.report.factorization_s += started.elapsed().as_secs_f64();
+        Ok(())
     }
 
     /// The block rows of K as the columns of Kᵀ in the unknowns' numbering, the entries kept by
@@ -357,17 +500,28 @@ impl Factorised {
         self.topology_version == sim.topology_version()
     }
 
-    /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed) and the
-    /// linear residual ‖f − K Δu‖/‖f‖.
-    fn increment(&self, force: &[[f64; 2]]) -> (Vec<[f64; 2]>, f64) {
+    /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed), the
+    /// linear residual ‖f − K Δu‖/‖f‖ and the GMRES iterations; None where a kept factor of an
+    /// earlier topology needs more than [`STALE_FACTOR_ITERATIONS`].
+    fn increment(&self, force: &[[f64; 2]]) -> Option<(Vec<[f64; 2]>, f64, usize)> {
         let b = self.gather(force);
-        let x = if self.symmetric() { self.precondition(&b) } else { self.gmres(&b) };
+        let (x, iterations) = if self.symmetric() && self.report.factor_age == 0 {
+            (self.precondition(&b), 0)
+        } else if self.report.factor_age == 0 {
+            let (x, iterations, _) = self.gmres(&b, GMRES_MAX_ITERATIONS);
+            (x, iterations)
+        } else {
+            match self.gmres(&b, STALE_FACTOR_ITERATIONS) {
+                (x, iterations, true) => (x, iterations),
+                _ => return None,
+            }
+        };
         let mut du = self.scatter(&x);
         remove_modes(&mut du, &self.free_modes, &self.mass, false);
         let ku = self.stiffness.apply(&du);
         let diff: Vec<[f64; 2]> = force.iter().zip(&ku).map(|(f, k)| [f[0] - k[0], f[1] - k[1]]).collect();
         let linear_residual = norm(&diff) / norm(force).max(f64::MIN_POSITIVE);
-        (du, linear_residual)
+        Some((du, linear_residual, iterations))
     }
 
     /// Whether the factor is of K itself (else of its symmetric part).
@@ -393,34 +547,46 @@ impl Factorised {
         self.unknown.iter().map(|idx| idx.map(|k| if k == usize::MAX { 0.0 } else { x[k] })).collect()
     }
 
-    /// The factor's solve M⁻¹ b.
+    /// The factor's solve M⁻¹ b, through the factor's numbering of the unknowns (a kept
+    /// factor's unknowns that this topology lacks are held at zero).
     fn precondition(&self, b: &[f64]) -> Vec<f64> {
-        let mut rhs = Mat::<f64>::from_fn(b.len(), 1, |i, _| b[i]);
+        let mut rhs = Mat::<f64>::zeros(self.factor_unknowns, 1);
+        let pairs =
+            || self.unknown.iter().zip(&self.factor_unknown).flat_map(|(new, old)| (0..2).map(|a| (new[a], old[a])));
+        for (new, old) in pairs().filter(|&(new, _)| new != usize::MAX) {
+            rhs[(old, 0)] = b[new];
+        }
         match &self.factor {
             Factor::Cholesky(llt) => llt.solve_in_place(rhs.as_mut()),
             Factor::Lu(lu) => lu.solve_transpose_in_place(rhs.as_mut()),
         }
-        (0..b.len()).map(|i| rhs[(i, 0)]).collect()
+        let mut x = vec![0.0; b.len()];
+        for (new, old) in pairs().filter(|&(new, _)| new != usize::MAX) {
+            x[new] = rhs[(old, 0)];
+        }
+        x
     }
 
     /// K x = b by GMRES(30) right-preconditioned with the factor (Saad & Schultz 1986), to
-    /// [`LINEAR_TOLERANCE`]; K applied as assembled, unsymmetric where traction edges make it so.
-    fn gmres(&self, b: &[f64]) -> Vec<f64> {
+    /// [`LINEAR_TOLERANCE`] within `max_iterations`; K applied as assembled, unsymmetric where
+    /// traction edges make it so. Returns x, the iterations and whether it converged.
+    fn gmres(&self, b: &[f64], max_iterations: usize) -> (Vec<f64>, usize, bool) {
         const RESTART: usize = 30;
-        const MAX_ITERATIONS: usize = 300;
         let apply = |x: &[f64]| self.gather(&self.stiffness.apply(&self.scatter(x)));
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let b_norm = dot(b, b).sqrt();
         let mut x = vec![0.0; b.len()];
         if b_norm == 0.0 {
-            return x;
+            return (x, 0, true);
         }
         let mut done = 0;
-        while done < MAX_ITERATIONS {
+        let mut converged = false;
+        while done < max_iterations {
             let kx = apply(&x);
             let r: Vec<f64> = b.iter().zip(&kx).map(|(b, k)| b - k).collect();
             let beta = dot(&r, &r).sqrt();
             if beta <= LINEAR_TOLERANCE * b_norm {
+                converged = true;
                 break;
             }
             let mut basis = vec![r.iter().map(|v| v / beta).collect::<Vec<f64>>()];
@@ -453,7 +619,7 @@ impl Factorised {
                 g[k] *= cs[k];
                 hessenberg.push(h);
                 done += 1;
-                if g[k + 1].abs() <= LINEAR_TOLERANCE * b_norm || done >= MAX_ITERATIONS || next == 0.0 {
+                if g[k + 1].abs() <= LINEAR_TOLERANCE * b_norm || done >= max_iterations || next == 0.0 {
                     break;
                 }
                 basis.push(w.iter().map(|v| v / next).collect());
@@ -469,10 +635,11 @@ impl Factorised {
                 x.iter_mut().zip(z).for_each(|(xi, zi)| *xi += yk * zi);
             }
             if g[m].abs() <= LINEAR_TOLERANCE * b_norm {
+                converged = true;
                 break;
             }
         }
-        x
+        (x, done, converged)
     }
 
     /// The out-of-balance force of `sim` with the free rigid part removed.
@@ -498,10 +665,19 @@ impl Factorised {
         let started = Instant::now();
         let mut force = self.balanced_force(sim);
         let mut residual = norm(&force) / reference;
-        let (mut iterations, mut linear_residual, mut stalled) = (0, 0.0, 0);
+        let (mut iterations, mut linear_iterations, mut linear_residual, mut stalled) = (0, 0, 0.0, 0);
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
-            let (du, linear) = self.increment(&force);
+            let (du, linear, gmres) = match self.increment(&force) {
+                Some(increment) => increment,
+                None => {
+                    linear_iterations += STALE_FACTOR_ITERATIONS;
+                    self.refactor(sim, stage)?;
+                    self.increment(&force).expect("K's own factor gives an increment")
+                }
+            };
             linear_residual = linear;
+            linear_iterations += gmres;
+            self.most_linear_iterations = self.most_linear_iterations.max(gmres);
             if du.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(singular(sim, stage, &[], "the solve gave a non-finite displacement"));
             }
@@ -516,6 +692,7 @@ impl Factorised {
         let mut out = self.report.clone();
         out.reused_factorization = reused;
         out.iterations = iterations;
+        out.linear_iterations = linear_iterations;
         out.linear_residual = linear_residual;
         out.solve_s = started.elapsed().as_secs_f64();
         if reused {

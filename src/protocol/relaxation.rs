@@ -252,8 +252,11 @@ impl Relaxer {
         if reference > tiny {
             let reused = self.factorised.as_ref().is_some_and(|f| f.is_current(sim));
             if !reused {
-                self.factorised = None;
-                self.factorised = Some(Factorised::new(sim, name)?);
+                let earlier = self.factorised.take();
+                self.factorised = Some(match earlier {
+                    Some(earlier) if sim.model.scene.solver.factor_reuse => Factorised::updated(earlier, sim, name)?,
+                    _ => Factorised::new(sim, name)?,
+                });
             }
             let factorised = self.factorised.as_mut().expect("factorised above");
             let mut row = |sim: &Simulation, residual: f64, force_norm: f64| {

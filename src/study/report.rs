@@ -648,7 +648,11 @@ fn strength_only_section(md: &mut String, conditions: &[ConditionResult]) {
             stats_mpa(&s.initiation),
             stats_mpa(&c.failure),
             stats_mpa(&s.failure),
-            s.failure_change.map_or("–".into(), |d| format!("{:+.3} ± {:.3}", d.mean / 1e6, d.sd / 1e6)),
+            s.failure_change.map_or("–".into(), |d| if d.n > 1 {
+                format!("{:+.3} ± {:.3}", d.mean / 1e6, d.sd / 1e6)
+            } else {
+                format!("{:+.3}", d.mean / 1e6)
+            }),
             failure(&c.homogeneous),
             failure(&s.homogeneous)
         );
