@@ -228,8 +228,19 @@ impl Factorised {
     /// Assembles and factorises K at the current state of `sim` (stage `stage` for errors).
     pub fn new(sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
         let (stiffness, assembly_s) = Self::assemble(sim);
-        let started = Instant::now();
         let numbering = Self::numbering(sim, &stiffness, stage)?;
+        Self::factorise(sim, stage, stiffness, numbering, assembly_s)
+    }
+
+    /// `stiffness` factorised in `numbering`.
+    fn factorise(
+        sim: &Simulation,
+        stage: &str,
+        stiffness: Stiffness,
+        numbering: Numbering,
+        assembly_s: f64,
+    ) -> Result<Factorised, SolverError> {
+        let started = Instant::now();
         let (factor, factorization) = Self::factor(sim, stage, &stiffness, &numbering)?;
         let factorization_s = started.elapsed().as_secs_f64();
         Ok(Self::with_factor(sim, stiffness, numbering, factor, factorization, assembly_s, factorization_s))
@@ -252,19 +263,9 @@ impl Factorised {
         let exhausted =
             earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
         if !covered || exhausted {
+            // the earlier factor's memory is free before the new one is computed
             drop(earlier);
-            let started = Instant::now();
-            let (factor, factorization) = Self::factor(sim, stage, &stiffness, &numbering)?;
-            let factorization_s = started.elapsed().as_secs_f64();
-            return Ok(Self::with_factor(
-                sim,
-                stiffness,
-                numbering,
-                factor,
-                factorization,
-                assembly_s,
-                factorization_s,
-            ));
+            return Self::factorise(sim, stage, stiffness, numbering, assembly_s);
         }
         let Factorised { factor, factor_unknown, factor_unknowns, most_linear_iterations, report, .. } = earlier;
         let mut out = Self::with_factor(sim, stiffness, numbering, factor, report.factorization, assembly_s, 0.0);
