@@ -146,7 +146,7 @@ fn a_kept_factor_gives_the_failures_of_a_fresh_one() {
     println!("largest relative difference of a failure pressure: {:.1e}", most.fold(0.0, f64::max));
     for (a, b) in kept.failures.iter().zip(&fresh.failures) {
         // the same particle, the pressure within GMRES's linear tolerance 1e-6 (Newton takes both
-        // to round-off; measured: the same to the last digit here and on the 60 m model)
+        // to round-off; measured: 1.6e-11 here, the same to the last digit on the 60 m model)
         assert_eq!(a.particle, b.particle);
         assert!((a.pressure - b.pressure).abs() <= 1e-6 * b.pressure, "{} against {}", a.pressure, b.pressure);
     }
