@@ -667,6 +667,9 @@ fn result_line(
             SolverError::UnsupportedLoad { stage, .. } => (stage.clone(), "the loads do not balance".to_string()),
             SolverError::Interrupted { stage, step } => (stage.clone(), format!("interrupted after step {step}")),
             SolverError::Singular { stage, what, .. } => (stage.clone(), format!("singular stiffness ({what})")),
+            SolverError::Loose { stage, particles, .. } => {
+                (stage.clone(), format!("{} particles held by almost nothing", particles.len()))
+            }
             SolverError::Stalled { stage, iterations, residual, tolerance, .. } => (
                 stage.clone(),
                 format!("Newton iterations stalled after {iterations}, residual {residual:.1e} > {tolerance:.0e}"),

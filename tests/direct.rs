@@ -151,3 +151,31 @@ fn a_kept_factor_gives_the_failures_of_a_fresh_one() {
         assert!((a.pressure - b.pressure).abs() <= 1e-6 * b.pressure, "{} against {}", a.pressure, b.pressure);
     }
 }
+
+/// A particle that the increment moves away from its neighbourhood by 10 % of its spacing is
+/// loose; its neighbours, a rigid translation and a smooth strain field are not.
+#[test]
+fn a_loose_particle_is_told_from_its_neighbours_and_from_smooth_motion() {
+    let scene = Scene::from_toml(builtin::scene_text("crack-block-fracture").unwrap(), &["domain.dx=0.02".into()])
+        .expect("valid scene");
+    let sim = Simulation::new(Model::build(&scene).expect("model"));
+    let p = &sim.model.particles;
+    let n = p.len();
+    // a large rigid translation and a strain of 1e-3: nothing is loose
+    let smooth: Vec<[f64; 2]> =
+        p.reference.iter().map(|x| [1.0 + 1e-3 * x[0] + 2e-4 * x[1], -0.5 + 2e-4 * x[0] - 1e-3 * x[1]]).collect();
+    assert_eq!(protocol::direct::loose_particles(&sim, &smooth).0, Vec::<usize>::new());
+    // one interior particle that can fail, moved by a tenth of its spacing
+    let centre = (0..n)
+        .filter(|&i| p.phase[i] == Phase::Solid && p.strength[i].is_some())
+        .min_by(|&a, &b| {
+            let r = |i: usize| (p.reference[i][0] - 0.3).hypot(p.reference[i][1] - 0.3);
+            r(a).total_cmp(&r(b))
+        })
+        .unwrap();
+    let mut kicked = smooth.clone();
+    kicked[centre][0] += 0.1 * p.volume[centre].sqrt();
+    let (loose, strain) = protocol::direct::loose_particles(&sim, &kicked);
+    assert_eq!(loose, vec![centre]);
+    assert!((strain - 0.1).abs() < 0.01, "strain {strain}");
+}

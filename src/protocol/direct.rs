@@ -32,7 +32,7 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Mat, Side};
 use serde::Serialize;
 
-use crate::sph::particles::Phase;
+use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stiffness::Stiffness;
 use crate::sph::{Simulation, SolverError};
 
@@ -62,6 +62,13 @@ const GMRES_MAX_ITERATIONS: usize = 300;
 /// factorisation costs about 40 GMRES iterations, a fresh factor needs 8 per linear solve and a
 /// topology change 2–3 solves, so a kept factor pays while it needs fewer than about 20.
 pub const STALE_FACTOR_ITERATIONS: usize = 20;
+/// How far a Newton increment may move a particle that can fail away from the median increment
+/// of its solid neighbours, in its spacings √V, before the particle counts as loose
+/// ([`SolverError::Loose`]): intact brittle particles break at strains of order σ_t/E ≈ 1e-4,
+/// so a linear step that strains one by 5 % against its neighbourhood finds it held by almost
+/// nothing, and would carry the state far from where K was assembled. The median keeps the
+/// neighbours of a loose particle from counting as loose with it.
+pub const LOOSE_STRAIN: f64 = 0.05;
 
 /// What one direct solve did (in `summary.json` with each stage).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -87,6 +94,8 @@ pub struct DirectReport {
     pub linear_iterations: usize,
     /// ‖f − K u‖/‖f‖ of the last linear solve.
     pub linear_residual: f64,
+    /// The particle that the last Newton increment moved most, and by how much (m).
+    pub largest_increment: Option<(usize, f64)>,
     /// Assembly of K (s).
     pub assembly_s: f64,
     /// Symbolic and numeric factorisation (s).
@@ -411,6 +420,7 @@ impl Factorised {
             iterations: 0,
             linear_iterations: 0,
             linear_residual: 0.0,
+            largest_increment: None,
             assembly_s,
             factorization_s,
             solve_s: 0.0,
@@ -654,19 +664,23 @@ impl Factorised {
 
     /// Newton iterations from the current state until the residual ‖f‖ / `reference` reaches
     /// round-off or stops falling; `report` gets (residual, ‖f‖) after each iteration.
-    /// Returns the residual reached and the iterations' report.
+    /// Returns the residual reached and the iterations' report. With `detect_loose`, an
+    /// increment that would strain particles that can fail beyond [`LOOSE_STRAIN`] is not
+    /// applied: [`SolverError::Loose`] names them.
     pub fn solve(
         &mut self,
         sim: &mut Simulation,
         reference: f64,
         reused: bool,
         stage: &str,
+        detect_loose: bool,
         report: &mut dyn FnMut(&Simulation, f64, f64) -> Result<(), SolverError>,
     ) -> Result<(f64, DirectReport), SolverError> {
         let started = Instant::now();
         let mut force = self.balanced_force(sim);
         let mut residual = norm(&force) / reference;
         let (mut iterations, mut linear_iterations, mut linear_residual, mut stalled) = (0, 0, 0.0, 0);
+        let mut largest_increment = None;
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
             let (du, linear, gmres) = match self.increment(&force) {
                 Some(increment) => increment,
@@ -682,6 +696,13 @@ impl Factorised {
             if du.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(singular(sim, stage, &[], "the solve gave a non-finite displacement"));
             }
+            if detect_loose {
+                let (particles, strain) = loose_particles(sim, &du);
+                if !particles.is_empty() {
+                    return Err(SolverError::Loose { stage: stage.to_string(), particles, strain });
+                }
+            }
+            largest_increment = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
             sim.apply_displacement(&du)?;
             iterations += 1;
             force = self.balanced_force(sim);
@@ -695,6 +716,7 @@ impl Factorised {
         out.iterations = iterations;
         out.linear_iterations = linear_iterations;
         out.linear_residual = linear_residual;
+        out.largest_increment = largest_increment;
         out.solve_s = started.elapsed().as_secs_f64();
         if reused {
             out.assembly_s = 0.0;
@@ -702,6 +724,41 @@ impl Factorised {
         }
         Ok((residual, out))
     }
+}
+
+/// The intact particles that can fail and that the increment `du` moves more than
+/// [`LOOSE_STRAIN`] spacings away from the median increment of their solid neighbours, and the
+/// largest such strain.
+pub fn loose_particles(sim: &Simulation, du: &[[f64; 2]]) -> (Vec<usize>, f64) {
+    let p = &sim.model.particles;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    };
+    let mut loose = Vec::new();
+    let mut largest: f64 = 0.0;
+    for i in 0..p.len() {
+        if p.phase[i] != Phase::Solid || p.strength[i].is_none() || p.failure[i] != FailureMode::None {
+            continue;
+        }
+        let around: Vec<usize> = sim
+            .neighbours_of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(|&j| j < p.len() && j != i && p.phase[j] == Phase::Solid)
+            .collect();
+        if around.is_empty() {
+            continue;
+        }
+        let centre = [0, 1].map(|a| median(around.iter().map(|&j| du[j][a]).collect()));
+        let strain = (du[i][0] - centre[0]).hypot(du[i][1] - centre[1]) / p.volume[i].sqrt();
+        if strain > LOOSE_STRAIN {
+            loose.push(i);
+            largest = largest.max(strain);
+        }
+    }
+    (loose, largest)
 }
 
 /// The error for a singular K: the stage, what (with the setting that likely caused it, if one

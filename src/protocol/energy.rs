@@ -258,7 +258,7 @@ fn solve_model(
             *factorised = Some(Box::new(Factorised::new(sim, &label)?));
         }
         let f = factorised.as_mut().expect("factorised above");
-        let (residual, report) = f.solve(sim, reference, reused, &label, &mut |_, _, _| Ok(()))?;
+        let (residual, report) = f.solve(sim, reference, reused, &label, false, &mut |_, _, _| Ok(()))?;
         if residual > 1e3 * ROUND_OFF_RESIDUAL {
             return Err(SolverError::Stalled {
                 stage: label,

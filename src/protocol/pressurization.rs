@@ -92,6 +92,9 @@ pub struct FractureResult {
 /// Relative tolerance within which failures count as simultaneous (event pressures, failure
 /// indices): symmetric models fail their mirror-image particles together.
 pub const TIE_TOLERANCE: f64 = 1e-6;
+/// Times a relaxation round after failures may detach loose particles and start again
+/// ([`SolverError::Loose`]) before the last try's outcome stands.
+pub const MAX_DETACHMENTS: usize = 10;
 
 /// The smallest q in (from, to] at which `reached(q)` holds: the first of 64 equal steps at
 /// which it does, refined by bisection to 1e-12 of q (a crossing that appears and disappears
@@ -533,16 +536,43 @@ impl Fracturing {
             if spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed {
                 return Ok(false);
             }
-            let summary = relaxer.relax(
-                sim,
-                stage_index,
-                &format!("{stage} round {round}"),
-                Relaxation::AfterFailure,
-                observer,
-            )?;
+            let summary = self.relax_after_failures(sim, relaxer, stage_index, stage, round, observer)?;
             summaries.push(summary);
         }
         Ok(false)
+    }
+
+    /// Relaxation round `round` after failures at stage `stage`. Particles that the direct
+    /// solve finds held by almost nothing ([`SolverError::Loose`]) are detached as debris and
+    /// the round is solved again, at most [`MAX_DETACHMENTS`] times.
+    fn relax_after_failures(
+        &mut self,
+        sim: &mut Simulation,
+        relaxer: &mut Relaxer,
+        stage_index: usize,
+        stage: &str,
+        round: usize,
+        observer: &mut dyn Observer,
+    ) -> Result<StageSummary, SolverError> {
+        let name = format!("{stage} round {round}");
+        for _ in 0..MAX_DETACHMENTS {
+            match relaxer.relax(sim, stage_index, &name, Relaxation::AfterFailure, observer) {
+                Err(SolverError::Loose { particles, .. }) => {
+                    let loose = particles
+                        .into_iter()
+                        .map(|particle| Failing {
+                            particle,
+                            mode: FailureMode::Detached,
+                            criterion: Criterion::Debris,
+                            release_rate: None,
+                        })
+                        .collect();
+                    self.fail_these(sim, stage, loose);
+                }
+                other => return other,
+            }
+        }
+        relaxer.relax(sim, stage_index, &name, Relaxation::AfterFailure, observer)
     }
 
     /// The pressurization of the last stage (whose actions are applied), by events or by
@@ -637,13 +667,7 @@ impl Fracturing {
             let mut through = failed_through(sim, &lining);
             let limit = spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed;
             if !through && !limit {
-                let round = relaxer.relax(
-                    sim,
-                    stage_index,
-                    &format!("{} round 0", label(event)),
-                    Relaxation::AfterFailure,
-                    observer,
-                )?;
+                let round = self.relax_after_failures(sim, relaxer, stage_index, &label(event), 0, observer)?;
                 summaries.push(round);
                 through = self.settle(sim, relaxer, stage_index, &label(event), observer, summaries)?;
             }

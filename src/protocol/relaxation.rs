@@ -67,7 +67,10 @@ impl Relaxer {
                 iterations: summary.steps,
                 residual: summary.residual,
                 tolerance: sim.model.scene.solver.tolerance,
-                likely_cause: sim.suspect_setting().or_else(|| sim.unsupported_failures()),
+                likely_cause: sim
+                    .suspect_setting()
+                    .or_else(|| sim.unsupported_failures())
+                    .or_else(|| summary.direct.as_ref().and_then(|d| near_mechanism(sim, d))),
             });
         }
         if !summary.converged {
@@ -149,7 +152,7 @@ impl Relaxer {
             }
         }
         if solver.direct() {
-            return self.solve_directly(sim, name, observer, started, tiny);
+            return self.solve_directly(sim, name, kind == Relaxation::AfterFailure, observer, started, tiny);
         }
         let first_step = sim.step;
         let mut omega = sim.lowest_frequency_estimate();
@@ -227,6 +230,7 @@ impl Relaxer {
         &mut self,
         sim: &mut Simulation,
         name: &str,
+        after_failure: bool,
         observer: &mut dyn Observer,
         started: Instant,
         tiny: f64,
@@ -276,7 +280,7 @@ impl Relaxer {
                 }
                 Ok(())
             };
-            let (residual, report) = factorised.solve(sim, reference, reused, name, &mut row)?;
+            let (residual, report) = factorised.solve(sim, reference, reused, name, after_failure, &mut row)?;
             summary.residual = residual;
             summary.converged = residual <= sim.model.scene.solver.tolerance;
             summary.direct = Some(report);
@@ -285,4 +289,26 @@ impl Relaxer {
         summary.wall_time_s = started.elapsed().as_secs_f64();
         Ok(summary)
     }
+}
+
+/// Why Newton iterations after failures stall where no setting is out of range: the last
+/// increment moved one particle far more than the model's strain would (a near-mechanism that
+/// the failures left, K near-singular there), or GMRES no longer solved K.
+fn near_mechanism(sim: &Simulation, direct: &super::direct::DirectReport) -> Option<String> {
+    let p = &sim.model.particles;
+    let failed = p.failure.iter().filter(|f| **f != crate::sph::particles::FailureMode::None).count();
+    if failed == 0 {
+        return None;
+    }
+    let (particle, moved) = direct.largest_increment?;
+    let at = p.position[particle];
+    Some(format!(
+        "a near-mechanism left by {failed} failed particles: the last Newton increment moved particle {particle} at \
+         ({:.3}, {:.3}) m by {moved:.3e} m (spacing √V {:.3} m), the linear solve reached {:.1e}; the structure may have \
+         lost its equilibrium (a collapse), or a sliver that the failures left is held by too few neighbours",
+        at[0],
+        at[1],
+        p.volume[particle].sqrt(),
+        direct.linear_residual
+    ))
 }

@@ -43,6 +43,17 @@ pub enum SolverError {
         /// Centroid of the body's reference positions (NaN when none was found).
         centroid: [f64; 2],
     },
+    /// A Newton increment after failures would strain particles that can fail far beyond what
+    /// an intact brittle particle carries: they are held by almost nothing (a sliver the
+    /// failures left). The fracture protocol detaches them; elsewhere the solve stops.
+    Loose {
+        /// The stage.
+        stage: String,
+        /// The particles.
+        particles: Vec<usize>,
+        /// The largest strain of the increment against a neighbour.
+        strain: f64,
+    },
     /// The Newton iterations of a direct solve stopped falling short of the tolerance.
     Stalled {
         /// The stage.
@@ -88,6 +99,13 @@ impl std::fmt::Display for SolverError {
                     None => write!(f, "raise solver.tolerance or try solver.method = \"relaxation\""),
                 }
             }
+            SolverError::Loose { stage, particles, strain } => write!(
+                f,
+                "stage \"{stage}\": {} particles that can fail are held by almost nothing after the failures (a Newton \
+                 increment strains them by up to {strain:.2e} against a neighbour), first {:?}; a sliver between cracks",
+                particles.len(),
+                &particles[..particles.len().min(20)]
+            ),
             SolverError::UnsupportedLoad { stage, net_force_ratio } => write!(
                 f,
                 "stage \"{stage}\": the loads do not balance (net force {net_force_ratio:.2e} of the total) and no edge is a roller or fixed; add a support in [boundary]"
