@@ -527,6 +527,10 @@ impl Fracturing {
         let most_critical = spec.protocol == PressureProtocol::Events;
         let lining = lining(sim);
         for round in 1..=spec.max_rounds {
+            // loose debris detached in the last round's relaxation may have closed the crack
+            if failed_through(sim, &lining) {
+                return Ok(true);
+            }
             if self.fail(sim, stage, most_critical)? == 0 {
                 return Ok(false);
             }
