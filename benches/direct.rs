@@ -6,14 +6,16 @@
 //! - how assembly and factorisation scale with the particle count: the same scene at three
 //!   spacings (largest last, so the process's peak RSS after each is that size's peak);
 //!
-//! printed and written to `reports/bench/direct.json`. Timings are ratios within one run: the
-//! machine is shared.
+//! printed and written to `reports/bench/direct.json`, with the log–log plot of the scaling
+//! (`reports/bench/direct-scaling.png`, each time's fitted order in the legend). Timings are
+//! ratios within one run: the machine is shared.
 
 use std::time::Instant;
 
 use iksph::config::{Scene, builtin};
 use iksph::model::Model;
 use iksph::protocol::{self, Silent, StageSummary};
+use iksph::report::plot::{self, Series};
 use iksph::sph::Simulation;
 use iksph::verify::timing::process_cpu_s;
 use serde_json::json;
@@ -77,5 +79,28 @@ fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/bench");
     std::fs::create_dir_all(&dir).expect("reports/bench");
     std::fs::write(dir.join("direct.json"), serde_json::to_string_pretty(&out).unwrap()).expect("direct.json");
-    println!("written: {}", dir.join("direct.json").display());
+    scaling_figure(&dir, &scaling);
+    println!("written: {} and direct-scaling.png", dir.join("direct.json").display());
+}
+
+/// The log–log plot of assembly, factorisation and solve time against the particle count,
+/// each with its fitted order.
+fn scaling_figure(dir: &std::path::Path, scaling: &[serde_json::Value]) {
+    let column = |key: &str| scaling.iter().map(|r| r[key].as_f64().unwrap_or(f64::NAN)).collect::<Vec<f64>>();
+    let particles = column("particles");
+    let (assembly, factor, solve) = (column("assembly_s"), column("factorization_s"), column("solve_s"));
+    let series = [
+        Series::points("assembly", &particles, &assembly),
+        Series::points("factorisation", &particles, &factor),
+        Series::points("solve", &particles, &solve),
+    ];
+    plot::loglog(
+        &dir.join("direct-scaling.png"),
+        "Direct solve of the staged lined tunnel (60 m, three solved stages)",
+        "particles",
+        "time summed over the stages (s)",
+        &series,
+        true,
+    )
+    .expect("direct-scaling.png");
 }

@@ -87,12 +87,13 @@ fn lined_circular_converges_to_the_exact_solution() {
 }
 
 /// Kirsch: hole radius 3.05 m, far field σx = −1 MPa, σy = −2 MPa, exact edge tractions.
-/// The hoop stress of the particles nearest the hole (the first solid ring, r < a + dx).
+/// The hoop stress of the particles nearest the hole (the first solid ring, r < a + dx), on
+/// the regular lattice and its cut cells at the hole.
 #[test]
 fn kirsch_hoop_stress_at_the_hole() {
     let reference = reference();
     for (k, dx) in ["0.1", "0.05"].iter().enumerate() {
-        let sim = run("kirsch", &[&format!("domain.dx={dx}")]);
+        let sim = run("kirsch", &[&format!("domain.dx={dx}"), "domain.layout=\"lattice\""]);
         let exact = sim.model.exact.as_ref().unwrap();
         let p = &sim.model.particles;
         let d: f64 = dx.parse().unwrap();
@@ -128,7 +129,8 @@ fn kirsch_hoop_stress_at_the_hole() {
 /// radial stress of the solid nearest the hole, r < a + 0.05 m, and the field a < r < 6.1 m)
 /// and the lined circular tunnel (lining and rock ring), against the exact solutions. Measured
 /// values and bounds in `reference/analytic.toml` `[fitted]`; the lattice's at the same dx are
-/// above (Kirsch field 0.90 %, lined circular 5.1 %).
+/// above (Kirsch field 0.90 %, lined circular 5.1 %). Kirsch's overrides are its scene's
+/// default, where issue 11 asks for the field within 1 % and the ring within 2 %.
 #[test]
 fn fitted_graded_layers_against_the_exact_solutions() {
     let reference = reference();
@@ -144,6 +146,7 @@ fn fitted_graded_layers_against_the_exact_solutions() {
     );
     assert!(field <= bound(&reference, "fitted.kirsch_field_bound"), "{field}");
     assert!(ring <= bound(&reference, "fitted.kirsch_ring_bound"), "{ring}");
+    assert!(field <= 0.01 && ring <= 0.02, "issue 11 at Kirsch's default resolution: {field}, {ring}");
     assert!(all <= bound(&reference, "fitted.lined_circular_all_bound"), "{all}");
     assert!(lining <= bound(&reference, "fitted.lined_circular_lining_bound"), "{lining}");
 }

@@ -53,7 +53,7 @@ fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
     // fitted, graded layers on kirsch
     let cases: [(&str, &[&str]); 6] = [
         ("patch-test", &["domain.dx = 0.1"]),
-        ("kirsch", &["domain.dx = 0.2"]),
+        ("kirsch", &["domain.dx = 0.2", "domain.layout = \"lattice\""]),
         (
             "kirsch",
             &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],

@@ -62,7 +62,13 @@ fn a_hole_smaller_than_the_spacing_paints_nothing_and_is_refused() {
 
 #[test]
 fn a_hole_that_leaves_less_than_a_kernel_support_to_the_edge_is_refused() {
-    assert_refused("kirsch", &["case.radius=5.99"], &["region \"hole\"", "kernel support"]);
+    assert_refused(
+        "kirsch",
+        &["case.radius=5.99", "domain.layout=\"lattice\""],
+        &["region \"hole\"", "kernel support"],
+    );
+    // the scene's fitted layers refuse it before: their outermost layer reaches the edge
+    assert_refused("kirsch", &["case.radius=5.99"], &["domain.layout = \"fitted\"", "kernel support", "model edge"]);
 }
 
 #[test]

@@ -207,7 +207,7 @@ fn verify_runs_from_any_directory_with_a_relative_out() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let out = iksph()
-        .args(["verify", "kirsch", "--dx", "0.5", "--quiet", "--out", "rel/x"])
+        .args(["verify", "kirsch", "--dx", "0.25", "--quiet", "--out", "rel/x"])
         .current_dir(tmp.path())
         .output()
         .unwrap();

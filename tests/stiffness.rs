@@ -42,7 +42,7 @@ fn norm(v: &[[f64; 2]]) -> f64 {
 /// the lined tunnel are also run on the other layout.
 const CASES: [(&str, &[&str], usize); 9] = [
     ("patch-test", &["domain.dx = 0.1"], 0),
-    ("kirsch", &["domain.dx = 0.4"], 0),
+    ("kirsch", &["domain.dx = 0.4", "domain.layout = \"lattice\""], 0),
     (
         "kirsch",
         &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],
