@@ -60,13 +60,14 @@ fn patch_test_without_correction_is_worse() {
 }
 
 /// Lined circular tunnel: lining a = 2.45, b = 3.05 m, rock III, p = 1 MPa, exact tractions on
-/// the edges of a 12 m model. Errors over the lining (a < r < b) and the rock ring b < r < 2b.
+/// the edges of a 12 m model. Errors over the lining (a < r < b) and the rock ring b < r < 2b,
+/// on the regular lattice with its staircased interface.
 #[test]
 fn lined_circular_converges_to_the_exact_solution() {
     let reference = reference();
     let mut previous = f64::INFINITY;
     for (k, dx) in ["0.2", "0.1", "0.05"].iter().enumerate() {
-        let sim = run("lined-circular", &[&format!("domain.dx={dx}")]);
+        let sim = run("lined-circular", &[&format!("domain.dx={dx}"), "domain.layout=\"lattice\""]);
         let h = sim.model.smoothing_length;
         let all = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
         let lining = polar_error(&sim, &|r| r > 2.45 && r < 3.05);
@@ -129,8 +130,8 @@ fn kirsch_hoop_stress_at_the_hole() {
 /// radial stress of the solid nearest the hole, r < a + 0.05 m, and the field a < r < 6.1 m)
 /// and the lined circular tunnel (lining and rock ring), against the exact solutions. Measured
 /// values and bounds in `reference/analytic.toml` `[fitted]`; the lattice's at the same dx are
-/// above (Kirsch field 0.90 %, lined circular 5.1 %). Kirsch's overrides are its scene's
-/// default, where issue 11 asks for the field within 1 % and the ring within 2 %.
+/// above (Kirsch field 0.90 %, lined circular 5.1 %). The overrides are both scenes' default,
+/// where issue 11 asks for the fields within 1 % and Kirsch's ring within 2 %.
 #[test]
 fn fitted_graded_layers_against_the_exact_solutions() {
     let reference = reference();
@@ -147,6 +148,7 @@ fn fitted_graded_layers_against_the_exact_solutions() {
     assert!(field <= bound(&reference, "fitted.kirsch_field_bound"), "{field}");
     assert!(ring <= bound(&reference, "fitted.kirsch_ring_bound"), "{ring}");
     assert!(field <= 0.01 && ring <= 0.02, "issue 11 at Kirsch's default resolution: {field}, {ring}");
+    assert!(all <= 0.01, "issue 11 at the lined circular tunnel's default resolution: {all}");
     assert!(all <= bound(&reference, "fitted.lined_circular_all_bound"), "{all}");
     assert!(lining <= bound(&reference, "fitted.lined_circular_lining_bound"), "{lining}");
 }

@@ -58,7 +58,7 @@ fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
             "kirsch",
             &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],
         ),
-        ("lined-circular", &["domain.dx = 0.2"]),
+        ("lined-circular", &["domain.dx = 0.2", "domain.layout = \"lattice\""]),
         ("crack-block", &["domain.dx = 0.02"]),
         (
             "lined-tunnel",

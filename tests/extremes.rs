@@ -52,7 +52,12 @@ fn a_scene_name_must_be_a_plain_file_name() {
 
 #[test]
 fn a_lining_thinner_than_one_particle_is_refused() {
-    assert_refused("lined-circular", &["case.lining_thickness=0.01"], &["case.lining_thickness = 0.01", "domain.dx"]);
+    // on the lattice; the fitted layout (the scene's default) lays layers across any thickness
+    assert_refused(
+        "lined-circular",
+        &["case.lining_thickness=0.01", "domain.layout=\"lattice\""],
+        &["case.lining_thickness = 0.01", "domain.dx"],
+    );
 }
 
 #[test]
@@ -188,10 +193,10 @@ fn converged(name: &str, overrides: &[&str]) -> (Simulation, usize, u64) {
     (sim, outcome.stages.len(), steps)
 }
 
-/// The lined-circular case at dx 0.2 (direct): relative L2 error of (σ_rr, σ_θθ) over the
+/// The lined-circular case on the lattice at dx 0.2 (direct): relative L2 error of (σ_rr, σ_θθ) over the
 /// lining and the rock ring 2.45 < r < 6.1 m. The defaults give 0.0711 (reference/analytic.toml).
 fn lined_circular_error(overrides: &[&str]) -> f64 {
-    let set = [&["domain.dx=0.2"], overrides].concat();
+    let set = [&["domain.dx=0.2", "domain.layout=\"lattice\""], overrides].concat();
     let (sim, _, _) = converged("lined-circular", &set);
     let e = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
     println!("  lined-circular {set:?}: relative L2 error {e:.4}");

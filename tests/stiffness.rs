@@ -77,8 +77,8 @@ fn stiffness_is_the_directional_derivative_of_the_force() {
 
 #[test]
 fn the_energy_hessian_is_symmetric_and_only_the_named_terms_are_not() {
-    // K less its two unsymmetric terms (the traction ghosts' coupling, the own-stress balance of
-    // the deficiency) is the Hessian of the elastic and hourglass energy: measured asymmetry
+    // K less its three unsymmetric terms (the traction ghosts' coupling, the own-stress balance
+    // of the deficiency, the interface particles' own-side strain) is the Hessian of the elastic and hourglass energy: measured asymmetry
     // 1.4e-16 – 3.6e-16. K itself: 8.3e-2 with traction edges (their corners), 3.1e-5 on kirsch's
     // lattice (the cut cells at the hole are irregular), 2e-2 on fitted layers.
     for (name, overrides, stage) in CASES {

@@ -467,6 +467,12 @@ pub struct SolverSettings {
     /// Hourglass control α: penalty on the part of the stage displacement that the
     /// particle's linear field does not explain, relative to the shear modulus (0 = off).
     pub hourglass: f64,
+    /// At a bonded material interface, take each particle's stress from its own side's strain
+    /// (`crate::sph::interface`) instead of from the corrected gradient's blend of both
+    /// materials' strains. Only on the fitted layout, whose layers put every outline midway
+    /// between two of them; the lattice's staircase has no such interface, and lattice runs
+    /// reproduce the earlier results.
+    pub interface_strain: bool,
     /// Integrate the energy equation (needed only when a material has Γ > 0).
     pub energy: bool,
     /// Quasi-static or dynamic.
@@ -513,6 +519,7 @@ impl Default for SolverSettings {
             artificial_stress: 0.0,
             hourglass: HOURGLASS_DEFAULT,
             water_form: WaterForm::Isotropic,
+            interface_strain: true,
             energy: false,
             mode: Mode::QuasiStatic,
             method: Method::Direct,

@@ -1,7 +1,7 @@
 //! The SPH discretisation: kernels, neighbour search, the particle state, the
-//! materials and constitutive update, the corrected gradient, one module per force
-//! term, ghost boundaries, the failure criterion, the discrete model and the
-//! [`Simulation`] that evaluates and advances it.
+//! materials and constitutive update, the corrected gradient and the own-side strain at
+//! material interfaces, one module per force term, ghost boundaries, the failure
+//! criterion, the discrete model and the [`Simulation`] that evaluates and advances it.
 
 pub mod boundary;
 pub mod constitutive;
@@ -9,6 +9,7 @@ pub mod error;
 pub mod failure;
 pub mod forces;
 pub mod gradient;
+pub mod interface;
 pub mod kernel;
 pub mod material;
 pub mod model;

@@ -26,6 +26,7 @@ use super::failure::crack_segment;
 use super::forces::viscosity::Viscosity;
 use super::forces::{self, ForceInput, carrier_load, rigid_modes};
 use super::gradient::{self, GradientInput};
+use super::interface::{self, InterfaceInput, InterfaceStrain};
 use super::material::mie_gruneisen_tangent;
 use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
@@ -33,7 +34,7 @@ use super::particles::{FailureMode, Phase, PointState};
 use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
-use crate::config::{InSitu, Kinematics, Mode, WaterForm};
+use crate::config::{InSitu, Kinematics, Layout, Mode, WaterForm};
 use crate::geometry::segments_cross;
 
 /// Relative distance below the support radius within which a pair counts as outside the
@@ -88,6 +89,11 @@ pub struct Simulation {
     stage_points: Vec<[f64; 2]>,
     /// Kernel-gradient correction matrix L_i of each particle (identity when off).
     pub correction: Vec<Mat2>,
+    /// The own-side strain map of each particle at a material interface (empty when
+    /// `solver.interface_strain` is off).
+    interface_strain: Vec<Option<InterfaceStrain>>,
+    /// Spacing of each particle (m).
+    spacing: Vec<f64>,
     /// Load stress σ̃_i seen by each particle from the stress carriers near it (`None`: no
     /// carrier within two rows, its own stress balances its deficiency).
     pub load: Vec<Option<Stress>>,
@@ -186,6 +192,8 @@ impl Simulation {
             displacement_gradient: vec![ZERO; n],
             stage_points: Vec::new(),
             correction: vec![IDENTITY; n],
+            interface_strain: Vec::new(),
+            spacing: (0..n).map(|i| model.spacing(i)).collect(),
             load: vec![None; n],
             force: vec![[0.0; 2]; n],
             previous_force: vec![[0.0; 2]; n],
@@ -390,6 +398,25 @@ impl Simulation {
             self.displacement_gradient.push(g.displacement);
             self.correction.push(g.correction);
             own_load.push(g.carrier);
+        }
+        self.interface_strain.clear();
+        if s.interface_strain && s.correction && self.model.scene.domain.layout == Layout::Fitted {
+            self.interface_strain = interface::strain_maps(&InterfaceInput {
+                particles: &self.model.particles,
+                ghosts: &self.model.ghosts,
+                neighbours: &self.neighbours,
+                pair_kernel: &self.pair_kernel,
+                pair_crack: &self.pair_crack,
+                kernel_points: &self.kernel_points,
+                point_states: &self.point_states,
+                correction: &self.correction,
+                spacing: &self.spacing,
+            });
+            for (g, map) in self.velocity_gradient.iter_mut().zip(&self.interface_strain) {
+                if let Some(map) = map {
+                    *g = map.own_gradient(*g);
+                }
+            }
         }
         self.load =
             carrier_load::second_row(&self.model.particles.phase, &self.neighbours, &self.pair_kernel, &own_load);
@@ -816,6 +843,39 @@ impl Simulation {
         }
         p.stress = new_stress;
         self.refresh_points();
+        self.add_formation_stress(&old_phase, &old_stress);
+    }
+
+    /// Where a material was born beside another (`old_phase`, `old_stress`: before the change),
+    /// the stress that the interface's out-of-balance traction adds to the particles beside it
+    /// ([`InterfaceStrain::formation_stress`]); part of the change's load, not cancelled. The
+    /// older material's traction at the interface is the stress its born neighbours carried
+    /// on it before (the excavation's support), not its particles' own stress half a spacing
+    /// and more inside it.
+    fn add_formation_stress(&mut self, old_phase: &[Phase], old_stress: &[Stress]) {
+        if self.interface_strain.is_empty() {
+            return;
+        }
+        self.compute_velocity_gradients();
+        let p = &mut self.model.particles;
+        let born = |k: usize| old_phase[k] != Phase::Solid && p.phase[k] == Phase::Solid;
+        let added: Vec<(usize, Stress)> = (0..p.len())
+            .filter_map(|i| {
+                let map = self.interface_strain[i].as_ref()?;
+                let j = map.nearest_other;
+                let (own, other) = match (born(i), born(j)) {
+                    (true, false) => (p.stress[i], old_stress[i]),
+                    (false, true) => (old_stress[j], p.stress[j]),
+                    _ => return None,
+                };
+                Some((i, map.formation_stress(&own, &other)))
+            })
+            .collect();
+        for (i, d) in added {
+            p.stress[i] = p.stress[i].add(d);
+            p.deviatoric[i] = p.deviatoric[i].add(d.deviator());
+            p.pressure_offset[i] -= d.mean();
+        }
     }
 
     /// Adds a constant force to every solid particle from now on (with the force carried since
@@ -854,7 +914,8 @@ impl Simulation {
     }
 
     /// K for preconditioning: without the unsymmetric terms (the carrier load's coupling to the
-    /// traction ghosts, the own-stress balance of the deficiency) and, when `compact`, without
+    /// traction ghosts, the own-stress balance of the deficiency, the interface particles'
+    /// own-side strain) and, when `compact`, without
     /// the neighbours' hourglass stress (a two-radius stencil).
     pub fn preconditioner_stiffness(&self, compact: bool) -> Stiffness {
         self.stiffness_with(compact, false, None)
@@ -884,6 +945,7 @@ impl Simulation {
             kernel_points: &self.kernel_points,
             point_states: &self.point_states,
             correction: &self.correction,
+            interface_strain: &self.interface_strain,
             hourglass: self.model.scene.solver.hourglass,
             compact,
             unsymmetric,

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use super::boundary::{Ghost, GhostKind};
 use super::forces::hourglass::pair_coefficient;
 use super::gradient::point_correction;
+use super::interface::InterfaceStrain;
 use super::neighbours::NeighbourList;
 use super::particles::{Phase, PointState};
 use super::tensor2::{Mat2, apply};
@@ -127,16 +128,19 @@ pub struct StiffnessInput<'a> {
     pub point_states: &'a [PointState],
     /// Correction matrix L_i of each particle.
     pub correction: &'a [Mat2],
+    /// The own-side strain map of each interface particle (empty: none).
+    pub interface_strain: &'a [Option<InterfaceStrain>],
     /// Hourglass control α (off when ≤ 0).
     pub hourglass: f64,
     /// Leave out the neighbours' hourglass stress (V_i V_j H_j L_j ∇W_ij), the only term that
     /// reaches three kernel radii: a matrix of two-radius stencil, less than half the
     /// non-zeros of K, for preconditioning.
     pub compact: bool,
-    /// Include the two terms that make K unsymmetric: the carrier load's dependence on the
-    /// traction ghosts' source stress, and the own-stress balance of the deficiency of
-    /// particles without carriers (zero on a regular lattice, the integration-constraint
-    /// correction of fitted layers). Without them, and without `compact`, K is the Hessian of
+    /// Include the three terms that make K unsymmetric: the carrier load's dependence on the
+    /// traction ghosts' source stress, the own-stress balance of the deficiency of particles
+    /// without carriers (zero on a regular lattice, the integration-constraint correction of
+    /// fitted layers), and the own-side strain of interface particles
+    /// ([`crate::sph::interface`]). Without them, and without `compact`, K is the Hessian of
     /// the elastic and hourglass energy: symmetric, positive semi-definite.
     pub unsymmetric: bool,
     /// Assemble only these rows (the others empty), computing the intermediate rows only
@@ -261,6 +265,24 @@ impl StiffnessInput<'_> {
     fn stress_row(&self, i: usize, gradient: &Row<Block>) -> Row<[[f64; 2]; 3]> {
         let (g, k) = (self.shear_modulus[i], self.bulk_tangent[i]);
         let (normal, lateral) = (k + 4.0 / 3.0 * g, k - 2.0 / 3.0 * g);
+        if let Some(Some(map)) = self.interface_strain.get(i).filter(|_| self.unsymmetric) {
+            // δσ_i = D_i : sym P_i(∇u_i): the gradient of u_m[c] alone is row c of c_m
+            return gradient
+                .iter()
+                .map(|&(m, c)| {
+                    let mut s = [[0.0; 2]; 3];
+                    for comp in 0..2 {
+                        let mut alone = [[0.0; 2]; 2];
+                        alone[comp] = c[comp];
+                        let e = map.own_gradient(alone);
+                        s[0][comp] = normal * e[0][0] + lateral * e[1][1];
+                        s[1][comp] = lateral * e[0][0] + normal * e[1][1];
+                        s[2][comp] = g * (e[0][1] + e[1][0]);
+                    }
+                    (m, s)
+                })
+                .collect();
+        }
         gradient
             .iter()
             .map(|&(m, c)| {
