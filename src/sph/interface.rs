@@ -9,7 +9,10 @@
 //! (C_other : (G_own + a ⊗ n)) n, fixes a from G_i: a linear 2×2 solve. The particle's stress
 //! then follows from G_own = G_i − a ⊗ m_i, a linear map P_i of G_i, instead of from the
 //! blend of both materials' strains. The displacement coupling of the two materials (the
-//! force pair terms, the hourglass control) is the plain corrected gradient's.
+//! force pair terms, the hourglass control) is the plain corrected gradient's. Where the
+//! interface forms with a traction out of balance across it (a material born stress-free
+//! beside a stressed one), the particles beside it get that imbalance's kink once, as a
+//! stress ([`InterfaceStrain::formation_stress`]).
 
 use rayon::prelude::*;
 
@@ -50,9 +53,7 @@ impl InterfaceStrain {
         let m = self.kink_moment;
         [[g[0][0] - a[0] * m[0], g[0][1] - a[0] * m[1]], [g[1][0] - a[1] * m[0], g[1][1] - a[1] * m[1]]]
     }
-}
 
-impl InterfaceStrain {
     /// The stress the stage adds to the particle where its interface forms with the traction
     /// (σ_own − σ_other) n out of balance across it (a material born stress-free beside a
     /// stressed one): the increment's kink then carries a0 = M⁻¹ (σ_own − σ_other) n more than
