@@ -39,8 +39,8 @@ fn norm(v: &[[f64; 2]]) -> f64 {
 }
 
 /// (scene, overrides, stage). The lined tunnel's, Kirsch's and the lined circular tunnel's
-/// scenes lay fitted, graded layers (the last two with the interface strain's map); Kirsch and
-/// the lined tunnel are also run on the lattice.
+/// scenes lay fitted, graded layers (the lined circular tunnel's K with the interface strain's
+/// map); Kirsch and the lined tunnel are also run on the lattice.
 const CASES: [(&str, &[&str], usize); 9] = [
     ("patch-test", &["domain.dx = 0.1"], 0),
     ("kirsch", &["domain.dx = 0.4", "domain.layout = \"lattice\""], 0),
