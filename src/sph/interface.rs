@@ -17,7 +17,8 @@
 use rayon::prelude::*;
 
 use super::boundary::Ghost;
-use super::particles::{Particles, Phase};
+use super::model::Model;
+use super::particles::Phase;
 use super::stress::Stress;
 use super::tensor2::{Mat2, apply};
 
@@ -71,10 +72,9 @@ impl InterfaceStrain {
 
 /// What the interface maps read of the model.
 pub struct InterfaceInput<'a> {
-    /// The particles (material, moduli).
-    pub particles: &'a Particles,
-    /// The ghosts (points n.. of the neighbour lists).
-    pub ghosts: &'a [Ghost],
+    /// The model: particles (material, moduli, spacing) and ghosts (points n.. of the
+    /// neighbour lists).
+    pub model: &'a Model,
     /// Neighbour lists over particles then ghosts.
     pub neighbours: &'a super::neighbours::NeighbourList,
     /// ∇_i W_ij and W_ij of every pair.
@@ -87,8 +87,6 @@ pub struct InterfaceInput<'a> {
     pub point_states: &'a [super::particles::PointState],
     /// The correction matrix L_i of each particle.
     pub correction: &'a [Mat2],
-    /// Spacing of each particle (m).
-    pub spacing: &'a [f64],
 }
 
 /// The particle (itself, or a ghost's source) that point j stands for.
@@ -99,7 +97,7 @@ fn source(ghosts: &[Ghost], n: usize, j: usize) -> Option<usize> {
 /// The map of every solid particle with solid neighbours of another material (None elsewhere,
 /// and where the moduli of both sides are equal).
 pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
-    let p = input.particles;
+    let (p, ghosts) = (&input.model.particles, &input.model.ghosts);
     let n = p.len();
     let lame = |k: usize| (p.bulk_modulus[k] - 2.0 / 3.0 * p.shear_modulus[k], p.shear_modulus[k]);
     (0..n)
@@ -119,7 +117,7 @@ pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
                     let (pair, j) = (start + k, j as usize);
                     let usable =
                         input.pair_kernel[pair].1 != 0.0 && input.pair_crack[pair] == 0 && input.point_states[j].solid;
-                    let s = source(input.ghosts, n, j)?;
+                    let s = source(ghosts, n, j)?;
                     (usable && p.material[s] != p.material[i]).then_some((pair, j, s))
                 })
                 .collect();
@@ -146,7 +144,7 @@ pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
             };
             // the interface lies half a spacing short of the nearest row of the other material
             let interface =
-                other.iter().map(|&(_, j, _)| beyond(j)).fold(f64::INFINITY, f64::min) - 0.5 * input.spacing[i];
+                other.iter().map(|&(_, j, _)| beyond(j)).fold(f64::INFINITY, f64::min) - 0.5 * input.model.spacing(i);
             let mut moment = [0.0; 2];
             for &(pair, j, _) in &other {
                 let lg = apply(&input.correction[i], input.pair_kernel[pair].0);

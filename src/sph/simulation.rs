@@ -92,8 +92,6 @@ pub struct Simulation {
     /// The own-side strain map of each particle at a material interface (empty when
     /// `solver.interface_strain` is off).
     interface_strain: Vec<Option<InterfaceStrain>>,
-    /// Spacing of each particle (m).
-    spacing: Vec<f64>,
     /// Load stress σ̃_i seen by each particle from the stress carriers near it (`None`: no
     /// carrier within two rows, its own stress balances its deficiency).
     pub load: Vec<Option<Stress>>,
@@ -193,7 +191,6 @@ impl Simulation {
             stage_points: Vec::new(),
             correction: vec![IDENTITY; n],
             interface_strain: Vec::new(),
-            spacing: (0..n).map(|i| model.spacing(i)).collect(),
             load: vec![None; n],
             force: vec![[0.0; 2]; n],
             previous_force: vec![[0.0; 2]; n],
@@ -402,15 +399,13 @@ impl Simulation {
         self.interface_strain.clear();
         if s.interface_strain && s.correction && self.model.scene.domain.layout == Layout::Fitted {
             self.interface_strain = interface::strain_maps(&InterfaceInput {
-                particles: &self.model.particles,
-                ghosts: &self.model.ghosts,
+                model: &self.model,
                 neighbours: &self.neighbours,
                 pair_kernel: &self.pair_kernel,
                 pair_crack: &self.pair_crack,
                 kernel_points: &self.kernel_points,
                 point_states: &self.point_states,
                 correction: &self.correction,
-                spacing: &self.spacing,
             });
             for (g, map) in self.velocity_gradient.iter_mut().zip(&self.interface_strain) {
                 if let Some(map) = map {
@@ -853,10 +848,10 @@ impl Simulation {
     /// on it before (the excavation's support), not its particles' own stress half a spacing
     /// and more inside it.
     fn add_formation_stress(&mut self, old_phase: &[Phase], old_stress: &[Stress]) {
+        // `change_topology` evaluated the new topology: its maps are current
         if self.interface_strain.is_empty() {
             return;
         }
-        self.compute_velocity_gradients();
         let p = &mut self.model.particles;
         let born = |k: usize| old_phase[k] != Phase::Solid && p.phase[k] == Phase::Solid;
         let added: Vec<(usize, Stress)> = (0..p.len())
