@@ -23,8 +23,7 @@ cargo build --release --locked
 # pressurized state of reports/latest
 ./target/release/iksph verify lined-tunnel --set case.internal_pressure=0 --out reports/lining-stage --quiet "$@"
 # the gated configurations of reference/crosscheck.toml: their reports carry the verdict of every CI gate
-./target/release/iksph verify crack-block --set domain.dx=0.005 --set solver.tolerance=1e-3 \
-    --out reports/gates/crack-block --quiet
+./target/release/iksph verify crack-block --set solver.tolerance=1e-3 --out reports/gates/crack-block --quiet
 ./target/release/iksph verify lined-tunnel --set domain.width=30.0 --set domain.height=30.0 \
     --set domain.dx=0.3 --set solver.tolerance=1e-3 --out reports/gates/lined-tunnel --quiet
 if [[ $STUDY == 1 ]]; then

@@ -90,7 +90,7 @@ enum Command {
     Verify {
         /// Cases to check.
         cases: Vec<String>,
-        /// Particle spacing for every case.
+        /// Particle spacing for every case (a fitted layout's domain.near_dx scales with it).
         #[arg(long)]
         dx: Option<f64>,
         /// Kernel for every case.

@@ -126,29 +126,62 @@ fn kirsch_hoop_stress_at_the_hole() {
     }
 }
 
-/// Fitted layers graded to 0.05 m at the outlines (dx = 0.1 m far away): Kirsch (hoop and
-/// radial stress of the solid nearest the hole, r < a + 0.05 m, and the field a < r < 6.1 m)
-/// and the lined circular tunnel (lining and rock ring), against the exact solutions. Measured
-/// values and bounds in `reference/analytic.toml` `[fitted]`; the lattice's at the same dx are
-/// above (Kirsch field 0.90 %, lined circular 5.1 %). The overrides are both scenes' default,
-/// where issue 11 asks for the fields within 1 % and Kirsch's ring within 2 %.
+/// Fitted layers graded to dx/2 at the outlines (the scenes' grading: 0.05 m at their default
+/// dx = 0.1 m) at dx = 0.2, 0.1, 0.05 m: Kirsch (hoop and radial stress of the field
+/// a < r < 6.1 m and of the solid within dx/2 of the hole, the first layer) and the lined
+/// circular tunnel (lining and rock ring 2.45 < r < 6.1 m, and the lining alone), against the
+/// exact solutions, with the observed order. Measured values and bounds in
+/// `reference/analytic.toml` `[fitted]`; the lattice's at the same dx are above (Kirsch field
+/// 0.90 %, lined circular 5.1 % at dx 0.1). At the default resolution (the middle level) issue
+/// 11 asks for the fields within 1 % and Kirsch's ring within 2 %.
 #[test]
-fn fitted_graded_layers_against_the_exact_solutions() {
+fn fitted_graded_layers_converge_to_the_exact_solutions() {
     let reference = reference();
-    let graded = ["domain.dx=0.1", "domain.layout=\"fitted\"", "domain.near_dx=0.05"];
-    let sim = run("kirsch", &graded);
-    let field = polar_error(&sim, &|r| r > 3.05 && r < 6.1);
-    let ring = polar_error(&sim, &|r| r > 3.05 && r < 3.1);
-    let sim = run("lined-circular", &graded);
-    let all = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
-    let lining = polar_error(&sim, &|r| r > 2.45 && r < 3.05);
+    let mut previous = [f64::INFINITY; 4];
+    let mut errors = Vec::new();
+    for (k, dx) in [0.2, 0.1, 0.05].into_iter().enumerate() {
+        let graded =
+            [format!("domain.dx={dx}"), "domain.layout=\"fitted\"".into(), format!("domain.near_dx={}", dx / 2.0)];
+        let graded: Vec<&str> = graded.iter().map(String::as_str).collect();
+        let sim = run("kirsch", &graded);
+        let field = polar_error(&sim, &|r| r > 3.05 && r < 6.1);
+        let ring = polar_error(&sim, &|r| r > 3.05 && r < 3.05 + dx / 2.0);
+        let sim = run("lined-circular", &graded);
+        let all = polar_error(&sim, &|r| r > 2.45 && r < 6.1);
+        let lining = polar_error(&sim, &|r| r > 2.45 && r < 3.05);
+        println!(
+            "fitted dx {dx}, graded to {}: kirsch field {field:.4}, ring {ring:.4}; lined-circular all {all:.4}, lining {lining:.4}",
+            dx / 2.0
+        );
+        for (m, (name, e)) in [
+            ("kirsch_field", field),
+            ("kirsch_ring", ring),
+            ("lined_circular_all", all),
+            ("lined_circular_lining", lining),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            assert!(e <= bound(&reference, &format!("fitted.{name}_bound.{k}")), "{name} at dx {dx}: {e}");
+            // past dx 0.1 only Kirsch's field still converges: the ring and the lined circular
+            // tunnel sit on the curved faces' floor of 0.7–1 % (reference/analytic.toml)
+            if k == 1 || m == 0 {
+                assert!(e < previous[m], "{name} must decrease with refinement: {e} at dx {dx} after {}", previous[m]);
+            }
+            previous[m] = e;
+        }
+        if k == 1 {
+            assert!(field <= 0.01 && ring <= 0.02, "issue 11 at Kirsch's default resolution: {field}, {ring}");
+            assert!(all <= 0.01, "issue 11 at the lined circular tunnel's default resolution: {all}");
+        }
+        errors.push([field, ring, all, lining]);
+    }
+    let order = |m: usize| (errors[0][m] / errors[2][m]).ln() / 4f64.ln();
     println!(
-        "fitted, graded to 0.05 m: kirsch field {field:.4}, ring {ring:.4}; lined-circular all {all:.4}, lining {lining:.4}"
+        "observed order (dx 0.2 to 0.05): kirsch field {:.2}, ring {:.2}; lined-circular all {:.2}, lining {:.2}",
+        order(0),
+        order(1),
+        order(2),
+        order(3)
     );
-    assert!(field <= bound(&reference, "fitted.kirsch_field_bound"), "{field}");
-    assert!(ring <= bound(&reference, "fitted.kirsch_ring_bound"), "{ring}");
-    assert!(field <= 0.01 && ring <= 0.02, "issue 11 at Kirsch's default resolution: {field}, {ring}");
-    assert!(all <= 0.01, "issue 11 at the lined circular tunnel's default resolution: {all}");
-    assert!(all <= bound(&reference, "fitted.lined_circular_all_bound"), "{all}");
-    assert!(lining <= bound(&reference, "fitted.lined_circular_lining_bound"), "{lining}");
 }

@@ -50,7 +50,8 @@ fn stress_difference(a: &Simulation, b: &Simulation) -> f64 {
 #[test]
 fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
     // the lined tunnel on the lattice (graded layers make relaxation's time step 8× smaller);
-    // fitted, graded layers on kirsch
+    // fitted, graded layers on kirsch and the crack block (graded to dx/2 only, for the same
+    // reason)
     let cases: [(&str, &[&str]); 6] = [
         ("patch-test", &["domain.dx = 0.1"]),
         ("kirsch", &["domain.dx = 0.2", "domain.layout = \"lattice\""]),
@@ -59,7 +60,7 @@ fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
             &["domain.dx = 0.4", "domain.layout = \"fitted\"", "domain.near_dx = 0.2", "domain.fitted_layers = 1"],
         ),
         ("lined-circular", &["domain.dx = 0.2", "domain.layout = \"lattice\""]),
-        ("crack-block", &["domain.dx = 0.02"]),
+        ("crack-block", &["domain.dx = 0.02", "domain.near_dx = 0.01"]),
         (
             "lined-tunnel",
             &["domain.width = 30.0", "domain.height = 30.0", "domain.dx = 0.5", "domain.layout = \"lattice\""],
@@ -71,7 +72,7 @@ fn direct_and_tight_relaxation_agree_on_the_elastic_cases() {
         let relaxed = run(name, &tight);
         let d = stress_difference(&direct, &relaxed);
         println!("{name}: direct vs relaxation (1e-7) stress relative L2 {d:.3e}");
-        // measured 2.3e-7 (crack block) to 8.4e-7 (kirsch): the relaxation's own tolerance
+        // measured 2.0e-7 (crack block, fitted) to 8.4e-7 (kirsch): the relaxation's own tolerance
         assert!(d < 1e-4, "{name}: {d:.3e}");
     }
 }

@@ -262,12 +262,13 @@ fn depth_10000_m_converges_and_scales() {
     assert!((deep / shallow - 1.0).abs() <= 0.05, "ratio {deep:.4} at 10 km, {shallow:.4} at 490 m");
 }
 
-/// A crack one spacing long (half-length 0.025 m at dx 0.05): converges, and the pressure it
+/// A crack one spacing long (half-length 0.025 m at dx 0.05 on the lattice): converges, and the pressure it
 /// carries still loads the block: largest stress 1.2845e6 Pa (the 0.2 m crack: 1.758e6) against
 /// the crack pressure and confinement of 1 MPa. Bounds: at least the 1 MPa applied, at most +5 %.
 #[test]
 fn a_crack_one_spacing_long_converges() {
-    let (sim, _, _) = converged("crack-block", &["domain.dx=0.05", "case.crack_half_length=0.025"]);
+    let (sim, _, _) =
+        converged("crack-block", &["domain.layout=\"lattice\"", "domain.dx=0.05", "case.crack_half_length=0.025"]);
     let s = sim.largest_stress();
     println!("  crack one spacing long: largest stress {s:.4e} Pa");
     assert!((1.0e6..=1.349e6).contains(&s), "largest stress {s:.4e}");

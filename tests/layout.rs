@@ -63,6 +63,44 @@ fn patch_test_is_uniform_in_every_fitted_particle() {
 }
 
 #[test]
+fn a_crack_under_its_own_pressure_in_a_hydrostatic_field_is_invisible_on_fitted_crack_layers() {
+    // the patch test loaded hydrostatically, σ = −2 MPa I, with a horizontal crack carrying 2 MPa
+    // water: the uniform field is exact, and the water carrier −p I equals the stress, so the
+    // stadium layers, the rings about the tips, the cut pairs and their carriers must leave it
+    // uniform in every particle (issue 11 items 3 and 4); dx 0.025 m. Measured 2026-12-20: 1.2e-9 on the
+    // lattice, 4.5e-9 graded from dx/5 at the faces, of |σ|. (Under the patch test's own
+    // σ_xx = −1 MPa the carriers differ from the stress in σ_xx; their pairs at the tips then
+    // miss it by 6 % of |σ_yy| on the lattice, a limit of the carrier approach at a tip.)
+    let text = format!(
+        "{}\n[[cracks]]\na = [-0.15, 0.0]\nb = [0.15, 0.0]\npressure = 2.0e6\n",
+        builtin::scene_text("patch-test").expect("built-in scene")
+    );
+    let hydrostatic =
+        ["domain.dx=0.025", "boundary.left.traction=[2.0e6, 0.0]", "boundary.right.traction=[-2.0e6, 0.0]"];
+    let fitted = ["domain.layout=\"fitted\"", "domain.near_dx=0.005", "domain.fitted_layers=1"];
+    for layout in [&["domain.layout=\"lattice\""][..], &fitted] {
+        let o: Vec<String> = hydrostatic.iter().chain(layout).map(|s| s.to_string()).collect();
+        let scene = Scene::from_toml(&text, &o).expect("valid scene");
+        let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+        let layered = (0..sim.model.particles.len())
+            .filter(|&i| off_lattice(&sim.model, sim.model.particles.reference[i]))
+            .count();
+        protocol::run(&mut sim, &mut Silent).into_result().expect("converges");
+        let worst = sim
+            .model
+            .particles
+            .stress
+            .iter()
+            .map(|s| (s.xx + 2e6).abs().max((s.yy + 2e6).abs()).max(s.xy.abs()) / 2e6)
+            .fold(0.0, f64::max);
+        println!(
+            "pressurised crack in a hydrostatic field {layout:?}: {layered} layer particles, largest deviation {worst:.3e} of |σ|"
+        );
+        assert!(worst < 1e-6, "{layout:?}: {worst:.3e}");
+    }
+}
+
+#[test]
 fn a_linear_displacement_gives_its_exact_strain_on_fitted_particles() {
     // away from the edges (whose ghosts mirror the displacement) the corrected gradient is
     // exact for a linear field on any distribution: measured 1.2e-7 relative on both layouts,
@@ -154,4 +192,42 @@ fn fitted_layers_are_mirror_symmetric_and_fill_the_domain() {
     let total: f64 = p.volume.iter().sum();
     println!("fitted lined tunnel dx 0.5: Σ V / (W H) − 1 = {:.3e}", total / area - 1.0);
     assert!((total / area - 1.0).abs() < 1e-3);
+}
+
+#[test]
+fn the_crack_lies_between_particle_layers_and_its_tips_inside_rings() {
+    // crack block, the scene's fitted layers and layers at dx: no particle within half the near
+    // spacing of the crack line, the innermost layer at ±near/2 along the faces, the layout and
+    // the volumes mirror-symmetric about both axes (layers at dx put a layer exactly 1.5 dx from
+    // the band edge, where the blend's volume normalisation once decided mirror images apart by
+    // rounding: a net force of 18 N that dynamic relaxation could not settle), and the volumes
+    // fill the block
+    for overrides in [&[][..], &["domain.dx=0.02", "domain.near_dx=0.02"]] {
+        let model = built("crack-block", overrides);
+        let (a, near) = (0.1, model.scene.domain.near_spacing());
+        let family = Family::Segment { a: [-a, 0.0], b: [a, 0.0] };
+        let p = &model.particles;
+        let mut faces = 0;
+        for x in &p.reference {
+            let c = family.offset_of(*x);
+            assert!(c > 0.5 * near - 1e-12, "particle at {x:?} lies {c} m from the crack");
+            if (c - 0.5 * near).abs() < 1e-12 && x[0].abs() < a {
+                faces += 1;
+            }
+        }
+        assert!(faces as f64 > 0.9 * 4.0 * a / near, "{overrides:?}: {faces} particles on the faces' layers");
+        let key = |x: f64, y: f64| ((x * 1e9).round() as i64, (y * 1e9).round() as i64);
+        let index: std::collections::HashMap<(i64, i64), usize> =
+            p.reference.iter().enumerate().map(|(i, x)| (key(x[0], x[1]), i)).collect();
+        assert_eq!(index.len(), p.len(), "two particles at one place");
+        for (i, x) in p.reference.iter().enumerate() {
+            for m in [key(-x[0], x[1]), key(x[0], -x[1])] {
+                let j = *index.get(&m).unwrap_or_else(|| panic!("{overrides:?}: no mirror image of {x:?}"));
+                assert!((p.volume[i] - p.volume[j]).abs() < 1e-12 * p.volume[i], "{overrides:?}: volumes at {x:?}");
+            }
+        }
+        let total: f64 = p.volume.iter().sum();
+        println!("fitted crack block {overrides:?}: {} particles, Σ V − 1 = {:.3e}", p.len(), total - 1.0);
+        assert!((total - 1.0).abs() < 1e-3);
+    }
 }

@@ -38,10 +38,11 @@ fn norm(v: &[[f64; 2]]) -> f64 {
     v.iter().map(|a| a[0] * a[0] + a[1] * a[1]).sum::<f64>().sqrt()
 }
 
-/// (scene, overrides, stage). The lined tunnel's, Kirsch's and the lined circular tunnel's
-/// scenes lay fitted, graded layers (the lined circular tunnel's K with the interface strain's
-/// map); Kirsch and the lined tunnel are also run on the lattice.
-const CASES: [(&str, &[&str], usize); 9] = [
+/// (scene, overrides, stage). The lined tunnel's, Kirsch's, the lined circular tunnel's and
+/// the crack block's scenes lay fitted, graded layers (the lined circular tunnel's K with the
+/// interface strain's map; the crack block's in rings about the tips); Kirsch, the crack block
+/// and the lined tunnel are also run on the lattice.
+const CASES: [(&str, &[&str], usize); 10] = [
     ("patch-test", &["domain.dx = 0.1"], 0),
     ("kirsch", &["domain.dx = 0.4", "domain.layout = \"lattice\""], 0),
     (
@@ -50,7 +51,8 @@ const CASES: [(&str, &[&str], usize); 9] = [
         0,
     ),
     ("lined-circular", &["domain.dx = 0.2"], 0),
-    ("crack-block", &["domain.dx = 0.02"], 0),
+    ("crack-block", &["domain.dx = 0.02", "domain.near_dx = 0.005"], 0),
+    ("crack-block", &["domain.dx = 0.02", "domain.layout = \"lattice\""], 0),
     ("lined-tunnel", &["domain.dx = 0.5"], 1),
     ("lined-tunnel", &["domain.dx = 0.5"], 2),
     ("lined-tunnel", &["domain.dx = 0.5", "domain.layout = \"lattice\""], 1),

@@ -680,8 +680,10 @@ impl Scene {
                 return Err(e(format!("domain.dx = {} must divide domain.{k} = {v} into at least 4 cells", d.dx)));
             }
         }
+        // the range only binds the fitted layout (the lattice ignores near_dx, so a lattice run
+        // at any dx of a scene with a fitted default stays possible)
         if let Some(v) = d.near_dx
-            && !(v.is_finite() && v >= d.dx / 20.0 && v <= d.dx)
+            && !(v.is_finite() && v > 0.0 && (d.layout == Layout::Lattice || (v >= d.dx / 20.0 && v <= d.dx)))
         {
             return Err(e(format!(
                 "domain.near_dx = {v} must lie between domain.dx / 20 = {} and domain.dx = {} (the far-field lattice spacing)",
@@ -954,6 +956,18 @@ top = { type = "traction", traction = [0, -1e6] }
         assert!(bad("materials.block.E=0").contains("materials.block.E = 0"));
         let unknown = bad("solver.kapa=1.0");
         assert!(unknown.contains("kapa"), "{unknown}");
+    }
+
+    #[test]
+    fn the_near_spacing_range_binds_the_fitted_layout_only() {
+        let with = |o: &[&str]| Scene::from_toml(MINIMAL, &o.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        let fitted = "domain.layout=\"fitted\"";
+        let too_fine = with(&[fitted, "domain.near_dx=0.001"]).unwrap_err().0;
+        assert!(too_fine.contains("domain.near_dx = 0.001") && too_fine.contains("domain.dx / 20"), "{too_fine}");
+        assert!(with(&[fitted, "domain.near_dx=0.2"]).is_err());
+        assert!(with(&[fitted, "domain.near_dx=0.005"]).is_ok());
+        assert!(with(&["domain.near_dx=0.001"]).is_ok(), "the lattice ignores near_dx");
+        assert!(with(&["domain.near_dx=-0.001"]).unwrap_err().0.contains("domain.near_dx = -0.001"));
     }
 
     #[test]

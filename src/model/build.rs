@@ -154,7 +154,7 @@ impl Model {
                     band: d.fitted_layers,
                     between: d.lining_layers,
                 };
-                fitted_points(&lattice, &regions, &layers, kernel, h, &region_at, cell_particle)?
+                fitted_points(&lattice, &regions, &cracks, &layers, kernel, h, &region_at, cell_particle)?
             }
         };
         let mut particle_of_cell = vec![None; lattice.nx * lattice.ny];

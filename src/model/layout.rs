@@ -1,12 +1,14 @@
 //! The fitted particle layout (`domain.layout = "fitted"`): particles laid in layers that
 //! follow the curved outlines of the scene's regions — circles, annuli, the horseshoe
-//! excavation and the lining's inner outline — blending into the regular lattice a few
-//! layers away from them, so that every such outline lies midway between two particle
-//! layers instead of on a lattice staircase.
+//! excavation and the lining's inner outline — and the scene's crack lines, blending into the
+//! regular lattice a few layers away from them, so that every such outline lies midway
+//! between two particle layers instead of on a lattice staircase.
 //!
 //! Outlines that are parallel curves of one another (concentric circles; horseshoes of one
 //! section with different insets) form a [`Family`], parametrised by the signed offset c from
-//! its base curve (a circle's radius; minus a horseshoe's inset). Between two outlines of a
+//! its base curve (a circle's radius; minus a horseshoe's inset; a crack line's distance, whose
+//! parallel curves are stadiums: the faces' lines closed by half circles about the tips, so
+//! the particles around a tip lie on rings as in a crack-tip FEM mesh). Between two outlines of a
 //! family lie `domain.lining_layers` layers (by default the gap over `domain.near_dx`, rounded,
 //! at least one); beyond the outermost and the innermost outline layers graded from near_dx by
 //! `domain.growth` per layer up to dx, then `domain.fitted_layers` layers of thickness dx. Each
@@ -22,8 +24,8 @@
 use std::f64::consts::PI;
 
 use super::BuildError;
-use crate::config::RegionSpec;
-use crate::geometry::{HorseshoeGeometry, Shape};
+use crate::config::{CrackSpec, RegionSpec};
+use crate::geometry::{HorseshoeGeometry, Shape, distance_to_segment};
 use crate::sph::boundary::Lattice;
 use crate::sph::kernel::Kernel;
 use crate::sph::neighbours::cell_list;
@@ -45,6 +47,13 @@ pub enum Family {
         /// Height H (m).
         height: f64,
     },
+    /// Stadiums about a crack line from `a` to `b`; offset = distance from the line.
+    Segment {
+        /// One end (tip).
+        a: [f64; 2],
+        /// The other end (tip).
+        b: [f64; 2],
+    },
 }
 
 impl Family {
@@ -56,6 +65,7 @@ impl Family {
             Family::Horseshoes { centre, span, height } => {
                 HorseshoeGeometry::new(centre, span, height, 0.0).signed_distance(p)
             }
+            Family::Segment { a, b } => distance_to_segment(p, a, b),
         }
     }
 
@@ -63,7 +73,7 @@ impl Family {
     /// invert radius, the smallest radius of curvature, for horseshoes).
     fn smallest_offset(&self) -> f64 {
         match *self {
-            Family::Circles { .. } => 0.0,
+            Family::Circles { .. } | Family::Segment { .. } => 0.0,
             Family::Horseshoes { centre, span, height } => {
                 -HorseshoeGeometry::new(centre, span, height, 0.0).invert_radius
             }
@@ -75,6 +85,7 @@ impl Family {
         match *self {
             Family::Circles { .. } => 2.0 * PI * c,
             Family::Horseshoes { centre, span, height } => HorseshoeGeometry::new(centre, span, height, -c).perimeter(),
+            Family::Segment { a, b } => 2.0 * (b[0] - a[0]).hypot(b[1] - a[1]) + 2.0 * PI * c,
         }
     }
 
@@ -88,22 +99,59 @@ impl Family {
             Family::Horseshoes { centre, span, height } => {
                 HorseshoeGeometry::new(centre, span, height, -c).point_at_length(s)
             }
+            Family::Segment { a, b } => stadium_point(a, b, c, s),
         }
     }
 
-    /// Point counts per layer are multiples of this: 4 for circles (symmetric about both
-    /// axes), 2 for horseshoes (about the vertical axis, with points at crown and invert).
+    /// Point counts per layer are multiples of this: 4 for circles and stadiums (symmetric
+    /// about both axes), 2 for horseshoes (about the vertical axis, with points at crown and
+    /// invert).
     fn symmetry(&self) -> usize {
         match self {
-            Family::Circles { .. } => 4,
+            Family::Circles { .. } | Family::Segment { .. } => 4,
             Family::Horseshoes { .. } => 2,
         }
     }
 }
 
+/// Point at arc length `s` counter-clockwise round the stadium at distance `c` from the line
+/// a→b, from the middle of its left face (the top, for a crack from left to right): along the
+/// left face to a, the half circle about a, the right face to b, the half circle about b.
+fn stadium_point(a: [f64; 2], b: [f64; 2], c: f64, s: f64) -> [f64; 2] {
+    let length = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let t = [(b[0] - a[0]) / length, (b[1] - a[1]) / length];
+    let n = [-t[1], t[0]];
+    let at = |origin: [f64; 2], along: f64, across: f64| {
+        [origin[0] + along * t[0] + across * n[0], origin[1] + along * t[1] + across * n[1]]
+    };
+    let arc = |tip: [f64; 2], start: f64, angle: f64| {
+        let (sin, cos) = (start + angle).sin_cos();
+        at(tip, c * cos, c * sin)
+    };
+    let half_circle = PI * c;
+    let mut s = s.rem_euclid(2.0 * length + 2.0 * half_circle);
+    if s < 0.5 * length {
+        return at(a, 0.5 * length - s, c);
+    }
+    s -= 0.5 * length;
+    if s < half_circle {
+        return arc(a, 0.5 * PI, s / c);
+    }
+    s -= half_circle;
+    if s < length {
+        return at(a, s, -c);
+    }
+    s -= length;
+    if s < half_circle {
+        return arc(b, -0.5 * PI, s / c);
+    }
+    at(b, -(s - half_circle), c)
+}
+
 /// The outlines of the regions' shapes, grouped into families, with their offsets sorted
-/// and deduplicated; rectangles and segments are not fitted (the lattice follows them).
-pub fn families(regions: &[RegionSpec]) -> Vec<(Family, Vec<f64>)> {
+/// and deduplicated, then the crack lines (offset 0 each); rectangles and segment regions are
+/// not fitted (the lattice follows them).
+pub fn families(regions: &[RegionSpec], cracks: &[CrackSpec]) -> Vec<(Family, Vec<f64>)> {
     let mut out: Vec<(Family, Vec<f64>)> = Vec::new();
     let mut add = |family: Family, offset: f64| match out.iter_mut().find(|(f, _)| *f == family) {
         Some((_, offsets)) => offsets.push(offset),
@@ -125,6 +173,9 @@ pub fn families(regions: &[RegionSpec]) -> Vec<(Family, Vec<f64>)> {
             }
             Shape::Rectangle { .. } | Shape::Segment { .. } => {}
         }
+    }
+    for crack in cracks {
+        add(Family::Segment { a: crack.a, b: crack.b }, 0.0);
     }
     for (_, offsets) in &mut out {
         offsets.sort_by(f64::total_cmp);
@@ -236,13 +287,14 @@ pub struct LayoutPoint {
 pub fn fitted_points(
     lattice: &Lattice,
     regions: &[RegionSpec],
+    cracks: &[CrackSpec],
     spec: &FittedLayers,
     kernel: &dyn Kernel,
     h: f64,
     region_at: &dyn Fn([f64; 2]) -> Option<usize>,
     mut cell_particle: impl FnMut([f64; 2]) -> Result<LayoutPoint, BuildError>,
 ) -> Result<Vec<LayoutPoint>, BuildError> {
-    let families = families(regions);
+    let families = families(regions, cracks);
     let mut bands = Vec::new();
     for (family, offsets) in &families {
         let layers = layers(family, offsets, spec);
@@ -297,18 +349,24 @@ pub fn fitted_points(
             }
         }
     }
-    let edges: Vec<(Family, f64, f64)> = bands.iter().map(|(f, _, lo, hi)| (*f, *lo, *hi)).collect();
+    // a band's inner edge borders the lattice unless the band reaches down to its family's
+    // smallest offset (a crack line: the layers close round it, no lattice inside)
+    let edges: Vec<(Family, Option<f64>, f64)> = bands
+        .iter()
+        .map(|(f, _, lo, hi)| (*f, (*lo > f.smallest_offset() + 1e-12 * spec.dx).then_some(*lo), *hi))
+        .collect();
     normalise_blend_volumes(&mut points, &edges, spec.dx, kernel, h);
     Ok(points)
 }
 
-/// Scales the volume of every particle within 1.5 dx of a band edge by S_lattice / S_i, with
+/// Scales the volume of every particle within 1.5 dx of a band edge that borders the lattice
+/// (an inner edge is `None` where none does) by S_lattice / S_i, with
 /// S_i = Σ_j V_j W(r_ij, h_ij) its Shepard sum over all particles (h_ij the mean of the two
 /// smoothing lengths, `h` the lattice's) and S_lattice the same sum on a complete regular
 /// lattice; particles farther away keep their volume (one Jacobi sweep).
 fn normalise_blend_volumes(
     points: &mut [LayoutPoint],
-    edges: &[(Family, f64, f64)],
+    edges: &[(Family, Option<f64>, f64)],
     dx: f64,
     kernel: &dyn Kernel,
     h: f64,
@@ -325,7 +383,9 @@ fn normalise_blend_volumes(
     let near_edge = |p: [f64; 2]| {
         edges.iter().any(|(f, lo, hi)| {
             let c = f.offset_of(p);
-            (c - lo).abs() < 1.5 * dx || (c - hi).abs() < 1.5 * dx
+            // a particle 1.5 dx away within rounding is out, so that mirror images agree
+            let within = |edge: f64| (c - edge).abs() < (1.5 - 1e-9) * dx;
+            lo.is_some_and(within) || within(*hi)
         })
     };
     let positions: Vec<[f64; 2]> = points.iter().map(|p| p.position).collect();
@@ -365,6 +425,28 @@ mod tests {
     const SECTION: Family = Family::Horseshoes { centre: [0.0, 0.0], span: 6.1, height: 7.8 };
 
     #[test]
+    fn a_stadium_is_walked_counter_clockwise_from_the_middle_of_its_left_face() {
+        let (a, b, c) = ([-0.1, 0.0], [0.1, 0.0], 0.01);
+        let family = Family::Segment { a, b };
+        let length = family.length(c);
+        let at = |s: f64| family.point(c, s);
+        let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 1e-12;
+        assert!(close(at(0.0), [0.0, c]));
+        assert!(close(at(0.25 * length), [-0.1 - c, 0.0]), "the left tip's ring at a quarter");
+        assert!(close(at(0.5 * length), [0.0, -c]));
+        assert!(close(at(0.75 * length), [0.1 + c, 0.0]));
+        assert!(close(at(length), [0.0, c]));
+        // equal arc length: a small step moves the point by the step
+        for k in 0..400 {
+            let s = length * k as f64 / 400.0;
+            let (p, q) = (at(s), at(s + 1e-7));
+            assert!(((p[0] - q[0]).hypot(p[1] - q[1]) - 1e-7).abs() < 1e-12, "s = {s}");
+        }
+        let cracks = [CrackSpec { a, b, pressure: 0.0 }];
+        assert_eq!(families(&[], &cracks), vec![(family, vec![0.0])]);
+    }
+
+    #[test]
     fn a_lining_and_its_core_make_one_family_of_two_outlines() {
         let (centre, span, height) = ([0.0, 0.0], 6.1, 7.8);
         let regions = [
@@ -372,7 +454,7 @@ mod tests {
             region(Shape::Horseshoe { centre, span, height, inset: 0.6 }),
             region(Shape::Rectangle { centre, width: 1.0, height: 1.0 }),
         ];
-        assert_eq!(families(&regions), vec![(SECTION, vec![-0.6, 0.0])]);
+        assert_eq!(families(&regions, &[]), vec![(SECTION, vec![-0.6, 0.0])]);
     }
 
     #[test]
@@ -409,7 +491,14 @@ mod tests {
 
     #[test]
     fn layer_points_lie_on_their_offset_curve() {
-        for (family, c) in [(SECTION, 0.45), (SECTION, -0.3), (Family::Circles { centre: [1.0, -2.0] }, 3.2)] {
+        let crack = Family::Segment { a: [0.3, -0.1], b: [-0.2, 0.4] };
+        for (family, c) in [
+            (SECTION, 0.45),
+            (SECTION, -0.3),
+            (Family::Circles { centre: [1.0, -2.0] }, 3.2),
+            (crack, 0.07),
+            (crack, 0.001),
+        ] {
             let length = family.length(c);
             for k in 0..40 {
                 let p = family.point(c, length * k as f64 / 40.0);

@@ -301,7 +301,7 @@ pub fn case_markdown(r: &CaseResult, link_prefix: &str) -> String {
     if let Some(c) = &m.crack_opening {
         let _ = writeln!(
             s,
-            "\n### Crack opening at x = 0\n\n| SPH (MLS to the faces) | SPH (rows ±dx/2) | FEM 2 u_y(0, 0+) | infinite plane | SPH error | SPH rows error |\n|---|---|---|---|---|---|\n| {:.4e} m | {:.4e} m | {:.4e} m | {:.4e} m | {} | {} |",
+            "\n### Crack opening at x = 0\n\n| SPH (MLS to the faces) | SPH (the rows beside the faces) | FEM 2 u_y(0, 0+) | infinite plane | SPH error | SPH rows error |\n|---|---|---|---|---|---|\n| {:.4e} m | {:.4e} m | {:.4e} m | {:.4e} m | {} | {} |",
             c.sph,
             c.sph_rows,
             c.fem,

@@ -9,11 +9,11 @@
 //! - kernel-gradient correction off;
 //! - κ = h/dx ∈ {1.0, 1.3, 1.6}, CFL ∈ {0.15, 0.3, 0.5}, tolerance ∈ {1e-2, 1e-3, 1e-4}
 //!   (each besides the base value);
-//! - every run above on the regular lattice; then the layout: for the cases with curved
-//!   outlines (not the crack block, whose straight crack the lattice already follows), every
-//!   dx of the levels again with particles fitted to the outlines and graded to dx/[`GRADING`]
-//!   at them (`domain.layout = "fitted"`), so the speed–accuracy trade of the lattice against
-//!   fitted layers is in the report.
+//! - every run above on the regular lattice; then the layout: every dx of the levels again
+//!   with particles fitted to the outlines and the crack lines and graded to dx/g at them
+//!   (`domain.layout = "fitted"`, g = [`layout_grading`]), so the speed–accuracy trade of the
+//!   lattice against fitted layers is in the report. A level whose layers do not fit the
+//!   model is a failed row that says so.
 //!
 //! Every SPH run is repeated `repeat` times (default [`DEFAULT_REPEAT`]); its timing is
 //! the least process CPU time (user + system, every thread) of the repeats, with the
@@ -47,8 +47,12 @@ use crate::verify::{self, VerifyError, VerifyOptions, pct};
 /// Error targets for "the fastest setting that reaches".
 pub const TARGETS: &[f64] = &[0.01, 0.02, 0.05];
 
-/// Near spacing of the layout sweep's fitted runs: dx / GRADING at the outlines.
-pub const GRADING: f64 = 3.0;
+/// The layout sweep's fitted runs lay their near spacing dx / g at the outlines: g = 8 for the
+/// crack block (its scene's near_dx = dx/8: the opening converges with the spacing at the
+/// tips), 3 elsewhere.
+pub fn layout_grading(case: &str) -> f64 {
+    if case == "crack-block" { 8.0 } else { 3.0 }
+}
 
 /// Timed runs per setting unless `--repeat` says otherwise.
 pub const DEFAULT_REPEAT: usize = 3;
@@ -116,8 +120,8 @@ impl Setting {
     }
 }
 
-/// The settings of the sweep around a base; `fitted` adds the layout sweep.
-pub fn sweep_settings(levels: &[f64], base: &Setting, fitted: bool) -> Vec<Setting> {
+/// The settings of the sweep around a base; the layout sweep grades to dx / `grading`.
+pub fn sweep_settings(levels: &[f64], base: &Setting, grading: f64) -> Vec<Setting> {
     let mut out = Vec::new();
     let mut push = |s: Setting| {
         if !out.iter().any(|o: &Setting| {
@@ -148,8 +152,8 @@ pub fn sweep_settings(levels: &[f64], base: &Setting, fitted: bool) -> Vec<Setti
     for tolerance in [1e-2, 1e-3, 1e-4] {
         push(Setting { sweep: "tolerance".into(), tolerance, ..base.clone() });
     }
-    for &dx in levels.iter().filter(|_| fitted) {
-        push(Setting { sweep: "layout".into(), dx, fitted_near_dx: Some(dx / GRADING), ..base.clone() });
+    for &dx in levels {
+        push(Setting { sweep: "layout".into(), dx, fitted_near_dx: Some(dx / grading), ..base.clone() });
     }
     out
 }
@@ -465,7 +469,7 @@ pub fn run_sweep(
         tolerance: s.tolerance,
         fitted_near_dx: None,
     };
-    let settings = sweep_settings(&sorted, &base, case != "crack-block");
+    let settings = sweep_settings(&sorted, &base, layout_grading(case));
     let mut rows = Vec::new();
     for (k, st) in settings.iter().enumerate() {
         let mut ov = overrides.to_vec();
@@ -529,8 +533,9 @@ fn write_outputs(
     let f_t: Vec<f64> = fitted.iter().map(|r| r.tensor_rel_l2).collect();
     let f_cpu: Vec<f64> = fitted.iter().map(|r| r.cpu_s).collect();
     let fitted_order = plot::fitted_order(&f_dx, &f_t);
-    let fitted_label = format!("tensor, fitted layers graded to dx/{GRADING}");
-    let fitted_series = format!("resolution series, fitted graded to dx/{GRADING}");
+    let grading = layout_grading(case);
+    let fitted_label = format!("tensor, fitted layers graded to dx/{grading}");
+    let fitted_series = format!("resolution series, fitted graded to dx/{grading}");
     let mut figs = Vec::new();
     if res.len() >= 2 {
         let mut by_dx = vec![
@@ -642,7 +647,8 @@ fn write_outputs(
     if let Some(o) = fitted_order {
         let _ = writeln!(
             md,
-            "Fitted order of the layout series (fitted layers graded to dx/{GRADING}, tensor error against dx): {o:.2}\n"
+            "Fitted order of the layout series (fitted layers graded to dx/{}, tensor error against dx): {o:.2}\n",
+            layout_grading(case)
         );
     }
     if let Some(o) = order {
@@ -782,13 +788,14 @@ mod tests {
 
     #[test]
     fn every_registered_kernel_is_swept() {
-        let s = sweep_settings(&[0.1, 0.05, 0.025, 0.02], &base(), true);
+        let s = sweep_settings(&[0.1, 0.05, 0.025, 0.02], &base(), 3.0);
         for k in KERNELS {
             assert!(s.iter().any(|x| x.kernel == k.name()), "kernel {} missing from the sweep", k.name());
         }
         assert_eq!(s.iter().filter(|x| x.sweep == "resolution").count(), 4);
         assert_eq!(s.iter().filter(|x| x.sweep == "layout" && x.fitted_near_dx.is_some()).count(), 4);
-        assert!(!sweep_settings(&[0.1, 0.05], &base(), false).iter().any(|x| x.fitted_near_dx.is_some()));
+        let crack = sweep_settings(&[0.1, 0.05], &base(), layout_grading("crack-block"));
+        assert!(crack.iter().filter_map(|x| x.fitted_near_dx.map(|n| n * 8.0 / x.dx)).all(|r| (r - 1.0).abs() < 1e-12));
         assert!(s.iter().any(|x| !x.correction));
         for (k, v) in [("kappa", 1.0), ("kappa", 1.6)] {
             assert!(s.iter().any(|x| x.sweep == k && x.kappa == v));

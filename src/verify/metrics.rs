@@ -116,8 +116,8 @@ pub struct NamedPoint {
 pub struct CrackOpening {
     /// SPH: u_y(0, 0+) − u_y(0, 0−) by MLS over the particles on each side (m).
     pub sph: f64,
-    /// SPH: mean u_y of the particles of the row just above minus just below, |x| < dx (m);
-    /// biased by about ε_yy dx against the face value.
+    /// SPH: mean u_y of the particles of the row just above minus just below, |x| and |y|
+    /// within each particle's own spacing s (m); biased by about ε_yy s against the face value.
     pub sph_rows: f64,
     /// FEM: 2 u_y(0, 0+) (fenics_ref metadata) (m).
     pub fem: f64,
@@ -376,12 +376,12 @@ fn crack_opening(state: &SphState, fem: &FemSolution) -> Option<CrackOpening> {
     let eps = 1e-9 * a;
     let up = interp.at("block", [0.0, eps]).map(|v| v.0.uy).unwrap_or(f64::NAN);
     let down = interp.at("block", [0.0, -eps]).map(|v| v.0.uy).unwrap_or(f64::NAN);
-    let dx = state.dx;
+    // the particle rows next to the faces: within one own spacing of (0, 0±)
     let mean = |above: bool| {
         let v: Vec<f64> = (0..state.solid.len())
             .filter(|&i| {
-                let q = state.reference[i];
-                state.solid[i] && q[0].abs() < dx && (if above { q[1] > 0.0 } else { q[1] < 0.0 }) && q[1].abs() < dx
+                let (q, s) = (state.reference[i], state.spacing[i]);
+                state.solid[i] && q[0].abs() < s && (if above { q[1] > 0.0 } else { q[1] < 0.0 }) && q[1].abs() < s
             })
             .map(|i| state.displacement[i][1])
             .collect();

@@ -60,7 +60,7 @@ pub use metrics::{
 pub use sph_state::{SphInterpolator, SphState, run_sph};
 
 use crate::config::builtin;
-use crate::config::{CaseSpec, Scene};
+use crate::config::{CaseSpec, Layout, Scene};
 use crate::model::Model;
 use error::io_err;
 
@@ -76,7 +76,8 @@ pub const MLS_RADIUS_WIDE: f64 = 3.5;
 /// What a verification run needs besides the case.
 #[derive(Debug, Clone, Default)]
 pub struct VerifyOptions {
-    /// Particle spacing override (`domain.dx`).
+    /// Particle spacing override (`domain.dx`); a fitted layout's `domain.near_dx` scales with
+    /// it (the scene's grading kept) unless the overrides set it.
     pub dx: Option<f64>,
     /// Kernel override (`solver.kernel`).
     pub kernel: Option<String>,
@@ -114,7 +115,17 @@ pub fn case_scene(case: &str, opts: &VerifyOptions) -> Result<Scene, VerifyError
         )));
     }
     let text = builtin::scene_text(case).expect("every case is a built-in scene");
-    Ok(Scene::from_toml(text, &opts.scene_overrides())?)
+    let mut overrides = opts.scene_overrides();
+    let sets_near = opts.overrides.iter().any(|o| o.split('=').next().is_some_and(|k| k.trim() == "domain.near_dx"));
+    if let Some(dx) = opts.dx
+        && !sets_near
+    {
+        let scene = Scene::from_toml(text, &VerifyOptions { dx: None, ..opts.clone() }.scene_overrides())?;
+        if let (Layout::Fitted, Some(near)) = (scene.domain.layout, scene.domain.near_dx) {
+            overrides.push(format!("domain.near_dx={:?}", near * dx / scene.domain.dx));
+        }
+    }
+    Ok(Scene::from_toml(text, &overrides)?)
 }
 
 /// The result of verifying one case.
@@ -322,5 +333,9 @@ mod tests {
         let s = case_scene("crack-block", &o).unwrap();
         assert_eq!(s.domain.dx, 0.05);
         assert_eq!(s.solver.kernel, "wendland-c2");
+        // the fitted layout's grading goes with --dx (the scene: 0.00125 m at dx 0.01 m)
+        assert!((s.domain.near_dx.unwrap() - 0.00625).abs() < 1e-15, "{:?}", s.domain.near_dx);
+        let o = VerifyOptions { overrides: vec!["domain.near_dx = 0.01".into()], ..o };
+        assert_eq!(case_scene("crack-block", &o).unwrap().domain.near_dx, Some(0.01));
     }
 }
