@@ -2,7 +2,9 @@
 //!
 //! - the staged lined tunnel of the main job (60 m, dx 0.3 m, four stages) solved by
 //!   relaxation at the default tolerance 1e-4 and by the direct solve, one after the other in
-//!   this process: wall and CPU time of each and their ratio;
+//!   this process: wall and CPU time of each and their ratio, on the lattice (and on the
+//!   scene's fitted layers with `IKSPH_BENCH_FITTED_RELAXATION=1`: relaxation there takes more
+//!   than 30 CPU minutes);
 //! - how assembly and factorisation scale with the particle count: the same scene at three
 //!   spacings (largest last, so the process's peak RSS after each is that size's peak);
 //!
@@ -62,20 +64,34 @@ fn main() {
             "factorization": last.factorization, "assembly_s": assembly, "factorization_s": factor, "solve_s": solve,
             "wall_s": wall, "peak_rss_mib": rss, "stages": d.len()}));
     }
-    let (_, direct_wall, direct_cpu, n) = run(&["domain.dx=0.3".into()]);
-    let (relaxed, relax_wall, relax_cpu, _) = run(&["domain.dx=0.3".into(), "solver.method=\"relaxation\"".into()]);
-    let steps: u64 = relaxed.iter().map(|s| s.steps).sum();
-    println!("staged lined tunnel, 60 m, dx 0.3 ({n} particles), relaxation at tolerance 1e-4 ({steps} steps):");
-    println!("  relaxation {relax_wall:.1} s wall, {relax_cpu:.1} s CPU");
-    println!("  direct     {direct_wall:.2} s wall, {direct_cpu:.2} s CPU");
-    println!("  ratio      {:.0}x wall, {:.0}x CPU", relax_wall / direct_wall, relax_cpu / direct_cpu);
-    let out = json!({
-        "scaling": scaling,
-        "lined_tunnel_dx_0.3": {"particles": n, "relaxation_steps": steps,
+    // relaxation on the fitted, graded layers takes its time step from the finest layer (more
+    // than 30 CPU minutes for the staged tunnel): only on request
+    let layouts: &[&str] =
+        if std::env::var_os("IKSPH_BENCH_FITTED_RELAXATION").is_some() { &["lattice", "fitted"] } else { &["lattice"] };
+    let mut ratios = Vec::new();
+    for layout in layouts {
+        let set = |method: &str| {
+            vec![
+                "domain.dx=0.3".to_string(),
+                format!("domain.layout=\"{layout}\""),
+                format!("solver.method=\"{method}\""),
+            ]
+        };
+        let (_, direct_wall, direct_cpu, n) = run(&set("direct"));
+        let (relaxed, relax_wall, relax_cpu, _) = run(&set("relaxation"));
+        let steps: u64 = relaxed.iter().map(|s| s.steps).sum();
+        println!(
+            "staged lined tunnel, 60 m, dx 0.3, {layout} ({n} particles), relaxation at tolerance 1e-4 ({steps} steps):"
+        );
+        println!("  relaxation {relax_wall:.1} s wall, {relax_cpu:.1} s CPU");
+        println!("  direct     {direct_wall:.2} s wall, {direct_cpu:.2} s CPU");
+        println!("  ratio      {:.0}x wall, {:.0}x CPU", relax_wall / direct_wall, relax_cpu / direct_cpu);
+        ratios.push(json!({"layout": layout, "particles": n, "relaxation_steps": steps,
             "relaxation_wall_s": relax_wall, "relaxation_cpu_s": relax_cpu,
             "direct_wall_s": direct_wall, "direct_cpu_s": direct_cpu,
-            "speedup_wall": relax_wall / direct_wall, "speedup_cpu": relax_cpu / direct_cpu},
-    });
+            "speedup_wall": relax_wall / direct_wall, "speedup_cpu": relax_cpu / direct_cpu}));
+    }
+    let out = json!({"scaling": scaling, "lined_tunnel_dx_0.3": ratios});
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/bench");
     std::fs::create_dir_all(&dir).expect("reports/bench");
     std::fs::write(dir.join("direct.json"), serde_json::to_string_pretty(&out).unwrap()).expect("direct.json");
