@@ -294,7 +294,7 @@ mod tests {
             fem_wall_s: 1.0,
             threads: 1,
             mls_radius: 2.5 * scene.domain.dx,
-            regular: HashMap::from([("all".to_string(), group(tensor, 0.02, 0.008, 0.01e6, 1e6))]),
+            regular: HashMap::from([("all".to_string(), group(tensor, 0.008, 0.004, 0.005e6, 1e6))]),
             sets: Vec::new(),
             regular_nearest_particle: GroupMetrics::default(),
             singular: None,
@@ -324,24 +324,25 @@ mod tests {
     fn a_run_at_the_gate_configuration_is_judged_against_the_bounds() {
         let gates = read_crosscheck(&crosscheck_path()).unwrap();
         let analytic = read_analytic(&analytic_path()).unwrap();
-        // the gate's values written differently (5e-3 for 0.005) are the same scene
-        let s = scene(&["domain.dx=5e-3", "solver.tolerance=0.001"]);
-        let good = crack_metrics(&s, 0.0124, 0.02);
+        // the gate's values written differently (0.001 for 1e-3), or set to the scene's own
+        // value, are the same scene
+        let s = scene(&["domain.near_dx=1.25e-3", "solver.tolerance=0.001"]);
+        let good = crack_metrics(&s, 0.004, 0.012);
         let v = verdict(&[(&s, &good)], &gates, &analytic);
         let names: Vec<&str> = v.covered.iter().map(|g| g.gate.as_str()).collect();
         assert_eq!(names.len(), gates["crack-block"].gates.len(), "{names:?}");
         assert!(v.covered.iter().all(|g| g.pass), "{:?}", v.covered);
         let opening = v.covered.iter().find(|g| g.gate == "crack_opening_abs_rel_error").unwrap();
-        assert!((opening.value - 0.02).abs() < 1e-15);
+        assert!((opening.value - 0.012).abs() < 1e-15);
         let max = v.covered.iter().find(|g| g.gate == "max_abs_s1_over_scale").unwrap();
-        assert!((max.value - 0.01).abs() < 1e-15);
+        assert!((max.value - 0.005).abs() < 1e-15);
         // the lined tunnel was not run; analytic.toml is never covered
         assert!(v.uncovered.iter().any(|u| u.source == "crosscheck.toml [lined-tunnel]" && u.why.contains("not run")));
         assert!(v.uncovered.iter().any(|u| u.source == "analytic.toml [patch]"));
         let md = verdict_markdown(&v);
         assert!(md.contains("5 of 5 gates") && !md.contains("FAIL"), "{md}");
         // one metric over its bound fails, the others still pass
-        let bad = crack_metrics(&s, 0.02, 0.02);
+        let bad = crack_metrics(&s, 0.02, 0.012);
         let v = verdict(&[(&s, &bad)], &gates, &analytic);
         let failed: Vec<&str> = v.covered.iter().filter(|g| !g.pass).map(|g| g.gate.as_str()).collect();
         assert_eq!(failed, ["tensor_rel_l2"]);
@@ -350,7 +351,7 @@ mod tests {
             format!("| crack-block | tensor_rel_l2 | 0.020000 | {:.6} | {:.6} | **FAIL** |", gate.bound, gate.measured);
         assert!(verdict_markdown(&v).contains(&row), "{row}");
         // a NaN fails
-        let nan = crack_metrics(&s, f64::NAN, 0.02);
+        let nan = crack_metrics(&s, f64::NAN, 0.012);
         assert!(
             !verdict(&[(&s, &nan)], &gates, &analytic).covered.iter().find(|g| g.gate == "tensor_rel_l2").unwrap().pass
         );
@@ -361,21 +362,21 @@ mod tests {
         let gates = read_crosscheck(&crosscheck_path()).unwrap();
         let analytic = toml::Table::new();
         for o in [
-            &["domain.dx=0.01", "solver.tolerance=1e-3"][..],
-            &["domain.dx=0.005"],
-            &["domain.dx=0.005", "solver.tolerance=1e-3", "solver.kernel=\"wendland-c2\""],
+            &["domain.dx=0.005", "solver.tolerance=1e-3"][..],
+            &[],
+            &["solver.tolerance=1e-3", "solver.kernel=\"wendland-c2\""],
         ] {
             let s = scene(o);
-            let m = crack_metrics(&s, 0.0124, 0.02);
+            let m = crack_metrics(&s, 0.004, 0.012);
             let v = verdict(&[(&s, &m)], &gates, &analytic);
             assert!(v.covered.is_empty(), "{o:?}");
             let u = v.uncovered.iter().find(|u| u.source == "crosscheck.toml [crack-block]").unwrap();
-            assert!(u.why.contains("--set domain.dx=0.005 --set solver.tolerance=1e-3"), "{}", u.why);
+            assert!(u.why.contains("iksph verify crack-block --set solver.tolerance=1e-3"), "{}", u.why);
             assert!(u.why.contains("for the gate"), "{}", u.why);
         }
-        let s = scene(&["domain.dx=0.01"]);
-        let d = scene_differences(&s, &scene(&["domain.dx=0.005", "solver.tolerance=1e-3"]));
+        let s = scene(&["domain.dx=0.005"]);
+        let d = scene_differences(&s, &scene(&["solver.tolerance=1e-3"]));
         assert_eq!(d.len(), 2, "{d:?}");
-        assert!(d[0].starts_with("domain.dx = 0.01 here, 0.005 for the gate"), "{d:?}");
+        assert!(d[0].starts_with("domain.dx = 0.005 here, 0.01 for the gate"), "{d:?}");
     }
 }
