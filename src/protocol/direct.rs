@@ -15,6 +15,9 @@
 //! after a topology change (failures) it stays the preconditioner of GMRES on the new K while
 //! that converges within [`STALE_FACTOR_ITERATIONS`] (`solver.factor_reuse`): the failures
 //! change K in a few rows, a low-rank change that GMRES resolves in a few more iterations.
+//! A preconditioner's factor is kept in single precision (GMRES on K in double does the rest:
+//! the same iterations, the back-substitution — which streams the factor — in ~60 % of the
+//! time) and each linear solve stops at the residual the Newton target needs ([`FORCING`]).
 //!
 //! Rigid modes that no support holds (a model without rollers or fixed edges, cases.md's
 //! crack block) are pinned: one particle near the centre holds the translations and one far
@@ -24,12 +27,17 @@
 //! free rigid mode of any other connected body (a piece cut off by failures) makes K
 //! singular: the solve stops with [`SolverError::Singular`] naming its particles.
 
+use std::sync::Arc;
 use std::time::Instant;
 
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, Lu};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Mat, Side};
+use faer::sparse::linalg::LltError;
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::linalg::solvers::Lu;
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::traits::ComplexField;
+use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
 use crate::sph::particles::{FailureMode, Phase};
@@ -41,6 +49,14 @@ pub const ROUND_OFF_RESIDUAL: f64 = 1e-9;
 /// Relative residual of each GMRES solve: below the EOS's curvature, which bounds what one
 /// Newton iteration gains (inexact Newton: the outer iteration converges to round-off).
 pub const LINEAR_TOLERANCE: f64 = 1e-6;
+/// The fraction of the Newton target ([`ROUND_OFF_RESIDUAL`]) to which a linear solve brings
+/// the residual: a GMRES solve stops at the looser of [`LINEAR_TOLERANCE`] and this absolute
+/// level, but reduces its right-hand side by this fraction at least (inexact Newton with a
+/// forcing term, Eisenstat & Walker 1996), so the iteration that starts near the target needs a
+/// few GMRES iterations instead of a full solve. Measured on the
+/// base condition's homogeneous fracturing run (60 m, dx 0.3 m): 419 → 333 GMRES iterations,
+/// the same failures at pressures that moved by 1e-10.
+const FORCING: f64 = 0.1;
 /// Newton iterations per solve before the solve gives up.
 pub const MAX_ITERATIONS: u64 = 50;
 /// Asymmetry max |K − Kᵀ| / max |K| below which K is factorised by Cholesky.
@@ -104,9 +120,103 @@ pub struct DirectReport {
     pub solve_s: f64,
 }
 
+/// A sparse Cholesky factor LLᵀ (`faer`, AMD ordering, supernodal) with the parallelism of
+/// each step fixed: the factorisation on two threads (its sums split by that degree, whatever
+/// `solver.threads` is), every solve on one — a single right-hand side through the supernodes'
+/// small products gains nothing from a second thread and waking it cost more (measured on the
+/// base condition's fracturing run: a tenth of its CPU time in futex wakes).
+#[derive(Debug, Clone)]
+struct Cholesky {
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: FactorValues,
+}
+
+/// The numbers of a Cholesky factor: single precision for a preconditioner (GMRES on K in
+/// double precision does the rest; the solve streams the factor, so half the bytes take half
+/// the time), double for a factor that solves K itself.
+#[derive(Debug, Clone)]
+enum FactorValues {
+    Single(Vec<f32>),
+    Double(Vec<f64>),
+}
+
+/// The numeric LLᵀ of `lower` on `symbolic`.
+fn numeric_llt<T: ComplexField + Copy>(
+    symbolic: &SymbolicCholesky<usize>,
+    lower: SparseColMatRef<'_, usize, T>,
+    zero: T,
+) -> Result<Vec<T>, LltError> {
+    let par = Par::rayon(2);
+    let mut values = vec![zero; symbolic.len_val()];
+    let mut memory = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<T>(par, Default::default()));
+    symbolic
+        .factorize_numeric_llt(
+            &mut values,
+            lower,
+            Side::Lower,
+            Default::default(),
+            par,
+            MemStack::new(&mut memory),
+            Default::default(),
+        )
+        .map_err(LltError::Numeric)?;
+    Ok(values)
+}
+
+impl Cholesky {
+    /// The factor of the symmetric matrix whose lower triangle is `lower`, in single precision
+    /// where `single` and that succeeds.
+    fn new(lower: SparseColMatRef<'_, usize, f64>, single: bool) -> Result<Cholesky, LltError> {
+        let symbolic =
+            factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
+                .map_err(LltError::Generic)?;
+        let rounded = |pattern: SymbolicSparseColMat<usize>| {
+            let matrix = SparseColMat::new(pattern, lower.val().iter().map(|&v| v as f32).collect());
+            numeric_llt(&symbolic, matrix.as_ref(), 0.0f32)
+        };
+        // a matrix positive definite in double precision may not be in single: then double
+        let values = match single.then(|| lower.symbolic().to_owned().map_err(LltError::Generic).and_then(rounded)) {
+            Some(Ok(values)) => FactorValues::Single(values),
+            _ => FactorValues::Double(numeric_llt(&symbolic, lower, 0.0f64)?),
+        };
+        Ok(Cholesky { symbolic: Arc::new(symbolic), values })
+    }
+
+    /// rhs ← (LLᵀ)⁻¹ rhs.
+    fn solve_in_place(&self, mut rhs: MatMut<'_, f64>) {
+        let symbolic = &*self.symbolic;
+        match &self.values {
+            FactorValues::Double(values) => {
+                let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
+                LltRef::new(symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(&mut memory),
+                );
+            }
+            FactorValues::Single(values) => {
+                let mut single = Mat::<f32>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(i, j)] as f32);
+                let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<f32>(rhs.ncols(), Par::Seq));
+                LltRef::new(symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    single.as_mut(),
+                    Par::Seq,
+                    MemStack::new(&mut memory),
+                );
+                for j in 0..rhs.ncols() {
+                    for i in 0..rhs.nrows() {
+                        rhs[(i, j)] = single[(i, j)] as f64;
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 enum Factor {
-    Cholesky(Llt<usize, f64>),
+    Cholesky(Cholesky),
     /// The LU of Kᵀ (the block rows of K are the columns of Kᵀ); solved transposed.
     Lu(Box<Lu<usize, f64>>),
 }
@@ -369,12 +479,12 @@ impl Factorised {
         // where the compact part is not positive definite (the crack block's), the symmetric
         // energy Hessian (K without the unsymmetric terms) of the full stencil
         let factored = if exact {
-            Self::cholesky(stiffness, unknown, unknowns, true).map(|llt| (llt, "cholesky"))
+            Self::cholesky(stiffness, unknown, unknowns, true, false).map(|llt| (llt, "cholesky"))
         } else {
-            Self::cholesky(&sim.preconditioner_stiffness(true), unknown, unknowns, false)
+            Self::cholesky(&sim.preconditioner_stiffness(true), unknown, unknowns, false, true)
                 .map(|llt| (llt, PRECONDITIONED))
                 .or_else(|_| {
-                    Self::cholesky(&sim.preconditioner_stiffness(false), unknown, unknowns, true)
+                    Self::cholesky(&sim.preconditioner_stiffness(false), unknown, unknowns, true, true)
                         .map(|llt| (llt, SYMMETRIC_PART))
                 })
         };
@@ -491,19 +601,20 @@ impl Factorised {
     }
 
     /// Cholesky factor of the lower triangle of `stiffness` (`symmetric`) or of its symmetric
-    /// part on its pattern.
+    /// part on its pattern, in single precision where `single` (a preconditioner's).
     fn cholesky(
         stiffness: &Stiffness,
         unknown: &[[usize; 2]],
         unknowns: usize,
         symmetric: bool,
-    ) -> Result<Llt<usize, f64>, faer::sparse::linalg::LltError> {
+        single: bool,
+    ) -> Result<Cholesky, LltError> {
         let value = |i: usize, a: usize, m: usize, c: usize, v: f64| {
             if symmetric { v } else { 0.5 * (v + stiffness.block(m, i).map_or(0.0, |t| t[c][a])) }
         };
         let (col_ptr, row_idx, values) = Self::columns(stiffness, unknown, |row, col| row >= col, value);
         let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, col_ptr, None, row_idx);
-        SparseColMat::new(symbolic, values).sp_cholesky(Side::Lower)
+        Cholesky::new(SparseColMat::new(symbolic, values).as_ref(), single)
     }
 
     /// Whether this factorisation belongs to the current topology of `sim`.
@@ -511,18 +622,20 @@ impl Factorised {
         self.topology_version == sim.topology_version()
     }
 
-    /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed), the
+    /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed; GMRES to
+    /// the absolute residual `target` or [`LINEAR_TOLERANCE`] ‖f‖, whichever is looser, at most
+    /// [`FORCING`] ‖f‖), the
     /// linear residual ‖f − K Δu‖/‖f‖ and the GMRES iterations; None where a kept factor of an
     /// earlier topology needs more than [`STALE_FACTOR_ITERATIONS`].
-    fn increment(&self, force: &[[f64; 2]]) -> Option<(Vec<[f64; 2]>, f64, usize)> {
+    fn increment(&self, force: &[[f64; 2]], target: f64) -> Option<(Vec<[f64; 2]>, f64, usize)> {
         let b = self.gather(force);
         let (x, iterations) = if self.symmetric() && self.report.factor_age == 0 {
             (self.precondition(&b), 0)
         } else if self.report.factor_age == 0 {
-            let (x, iterations, _) = self.gmres(&b, GMRES_MAX_ITERATIONS);
+            let (x, iterations, _) = self.gmres(&b, target, GMRES_MAX_ITERATIONS);
             (x, iterations)
         } else {
-            match self.gmres(&b, STALE_FACTOR_ITERATIONS) {
+            match self.gmres(&b, target, STALE_FACTOR_ITERATIONS) {
                 (x, iterations, true) => (x, iterations),
                 _ => return None,
             }
@@ -578,10 +691,12 @@ impl Factorised {
         x
     }
 
-    /// K x = b by GMRES(30) right-preconditioned with the factor (Saad & Schultz 1986), to
-    /// [`LINEAR_TOLERANCE`] within `max_iterations`; K applied as assembled, unsymmetric where
-    /// traction edges make it so. Returns x, the iterations and whether it converged.
-    fn gmres(&self, b: &[f64], max_iterations: usize) -> (Vec<f64>, usize, bool) {
+    /// K x = b by GMRES(30) right-preconditioned with the factor (Saad & Schultz 1986), to the
+    /// residual max(`target`, [`LINEAR_TOLERANCE`] ‖b‖), at most [`FORCING`] ‖b‖, within
+    /// `max_iterations`; K applied as
+    /// assembled, unsymmetric where traction edges make it so. Returns x, the iterations and
+    /// whether it converged.
+    fn gmres(&self, b: &[f64], target: f64, max_iterations: usize) -> (Vec<f64>, usize, bool) {
         const RESTART: usize = 30;
         let apply = |x: &[f64]| self.gather(&self.stiffness.apply(&self.scatter(x)));
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
@@ -590,13 +705,16 @@ impl Factorised {
         if b_norm == 0.0 {
             return (x, 0, true);
         }
+        // never looser than FORCING of the right-hand side: the residual also holds what the
+        // unknowns do not reach (the pinned components), which falls only as the rest is solved
+        let tolerance = target.max(LINEAR_TOLERANCE * b_norm).min(FORCING * b_norm);
         let mut done = 0;
         let mut converged = false;
         while done < max_iterations {
             let kx = apply(&x);
             let r: Vec<f64> = b.iter().zip(&kx).map(|(b, k)| b - k).collect();
             let beta = dot(&r, &r).sqrt();
-            if beta <= LINEAR_TOLERANCE * b_norm {
+            if beta <= tolerance {
                 converged = true;
                 break;
             }
@@ -630,7 +748,7 @@ impl Factorised {
                 g[k] *= cs[k];
                 hessenberg.push(h);
                 done += 1;
-                if g[k + 1].abs() <= LINEAR_TOLERANCE * b_norm || done >= max_iterations || next == 0.0 {
+                if g[k + 1].abs() <= tolerance || done >= max_iterations || next == 0.0 {
                     break;
                 }
                 basis.push(w.iter().map(|v| v / next).collect());
@@ -645,7 +763,7 @@ impl Factorised {
             for (z, yk) in preconditioned.iter().zip(&y) {
                 x.iter_mut().zip(z).for_each(|(xi, zi)| *xi += yk * zi);
             }
-            if g[m].abs() <= LINEAR_TOLERANCE * b_norm {
+            if g[m].abs() <= tolerance {
                 converged = true;
                 break;
             }
@@ -681,13 +799,14 @@ impl Factorised {
         let mut residual = norm(&force) / reference;
         let (mut iterations, mut linear_iterations, mut linear_residual, mut stalled) = (0, 0, 0.0, 0);
         let mut largest_increment = None;
+        let target = FORCING * ROUND_OFF_RESIDUAL * reference;
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
-            let (du, linear, gmres) = match self.increment(&force) {
+            let (du, linear, gmres) = match self.increment(&force, target) {
                 Some(increment) => increment,
                 None => {
                     linear_iterations += STALE_FACTOR_ITERATIONS;
                     self.refactor(sim, stage)?;
-                    self.increment(&force).expect("K's own factor gives an increment")
+                    self.increment(&force, target).expect("K's own factor gives an increment")
                 }
             };
             linear_residual = linear;
@@ -780,5 +899,67 @@ fn singular(sim: &Simulation, stage: &str, body: &[usize], what: &str) -> Solver
         particles: body.iter().take(20).copied().collect(),
         count: body.len(),
         centroid,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lower triangle of the n × n matrix `entry(i, j)` (dense pattern).
+    fn lower(n: usize, entry: impl Fn(usize, usize) -> f64) -> SparseColMat<usize, f64> {
+        let (mut col_ptr, mut row_idx, mut values) = (vec![0usize], Vec::new(), Vec::new());
+        for j in 0..n {
+            for i in j..n {
+                row_idx.push(i);
+                values.push(entry(i, j));
+            }
+            col_ptr.push(row_idx.len());
+        }
+        SparseColMat::new(SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx), values)
+    }
+
+    /// A 1-D Laplacian with a spring to ground: symmetric positive definite.
+    fn laplacian(i: usize, j: usize) -> f64 {
+        if i == j {
+            2.01
+        } else if i.abs_diff(j) == 1 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    fn residual(n: usize, x: &Mat<f64>, b: &[f64]) -> f64 {
+        let r: f64 = (0..n)
+            .map(|i| (b[i] - (0..n).map(|j| laplacian(i, j) * x[(j, 0)]).sum::<f64>()).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        r / b.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    #[test]
+    fn a_single_precision_factor_solves_to_single_precision_and_a_double_one_to_round_off() {
+        let n = 40;
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() + 0.1).collect();
+        let solve = |single: bool| {
+            let factor = Cholesky::new(lower(n, laplacian).as_ref(), single).expect("positive definite");
+            assert_eq!(matches!(factor.values, FactorValues::Single(_)), single);
+            let mut x = Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+            factor.solve_in_place(x.as_mut());
+            residual(n, &x, &b)
+        };
+        let (single, double) = (solve(true), solve(false));
+        // the condition number here is about 1.6e3: f32's 6e-8 times it bounds the first
+        assert!(single < 1e-4 && single > 1e-12, "single {single:e}");
+        assert!(double < 1e-13, "double {double:e}");
+    }
+
+    #[test]
+    fn a_matrix_singular_in_single_precision_is_factorised_in_double() {
+        // [[1, 1 − 1e-9], [1 − 1e-9, 1]] is positive definite; rounded to f32 it is singular
+        let close = |i: usize, j: usize| if i == j { 1.0 } else { 1.0 - 1e-9 };
+        let factor = Cholesky::new(lower(2, close).as_ref(), true).expect("positive definite in f64");
+        assert!(matches!(factor.values, FactorValues::Double(_)));
     }
 }

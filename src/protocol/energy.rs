@@ -25,6 +25,7 @@ use faer::Mat;
 use faer::linalg::solvers::Solve as _;
 use faer::sparse::linalg::solvers::Lu;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use rayon::prelude::*;
 
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
 use super::pressurization::{Criterion, Failing, apply_failures, with_debris};
@@ -367,13 +368,25 @@ pub fn coupled(
     violators: Vec<(usize, FailureMode, f64)>,
 ) -> Result<Vec<(Failing, f64)>, SolverError> {
     let front = front(state);
+    // the trials are independent: a few at a time, one per thread (each holds a copy of the
+    // model), their results taken in the violators' order whatever the threads
+    let at_front: Vec<usize> = violators.iter().map(|v| v.0).filter(|&i| front[i]).collect();
+    let mut rates = Vec::with_capacity(at_front.len());
+    for chunk in at_front.chunks(rayon::current_num_threads().max(1)) {
+        let chunk_rates: Vec<Result<f64, SolverError>> =
+            chunk.par_iter().map(|&i| release_rate_now(state, pressure, i)).collect();
+        for rate in chunk_rates {
+            rates.push(rate?);
+        }
+    }
+    let mut rates = rates.into_iter();
     let mut out = Vec::new();
     for (i, mode, index) in violators {
         if !front[i] {
             out.push((Failing::by_strength(i, mode), index));
             continue;
         }
-        let g = release_rate_now(state, pressure, i)?;
+        let g = rates.next().expect("a release rate per front violator");
         let g_f = fracture_energy(state, i);
         if g >= g_f {
             out.push((Failing { particle: i, mode, criterion: Criterion::Energy, release_rate: Some(g) }, g / g_f));

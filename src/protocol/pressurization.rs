@@ -7,6 +7,7 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::energy;
@@ -159,21 +160,31 @@ fn energy_events(
     let (mut candidates, mut events): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
     candidates.sort_by(|a, b| a.1.total_cmp(&b.1));
     let mut earliest = events.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
-    for (failing, strength_event) in candidates {
-        if strength_event > earliest * (1.0 + TIE_TOLERANCE) {
+    // the trials run a few at a time, one per thread; their results are taken in order as if
+    // one by one, so a trial past the stop changes nothing
+    for chunk in candidates.chunks(rayon::current_num_threads().max(1)) {
+        if chunk[0].1 > earliest * (1.0 + TIE_TOLERANCE) {
             break;
         }
-        let i = failing.particle;
-        let rate = energy::release_rate(at_p, probe, p, probe_pressure, i)?;
-        let g_f = energy::fracture_energy(at_p, i);
-        let q = if rate.at(strength_event) >= g_f {
-            Some((strength_event, Criterion::Strength))
-        } else {
-            first_crossing(strength_event, p_max, |q| rate.at(q) >= g_f).map(|q| (q, Criterion::Energy))
-        };
-        if let Some((q, criterion)) = q {
-            earliest = earliest.min(q);
-            events.push((Failing { criterion, release_rate: Some(rate.at(q)), ..failing }, q));
+        let rates: Vec<Result<energy::ReleaseRate, SolverError>> = chunk
+            .par_iter()
+            .map(|(failing, _)| energy::release_rate(at_p, probe, p, probe_pressure, failing.particle))
+            .collect();
+        for (&(failing, strength_event), rate) in chunk.iter().zip(rates) {
+            if strength_event > earliest * (1.0 + TIE_TOLERANCE) {
+                return Ok(events);
+            }
+            let rate = rate?;
+            let g_f = energy::fracture_energy(at_p, failing.particle);
+            let q = if rate.at(strength_event) >= g_f {
+                Some((strength_event, Criterion::Strength))
+            } else {
+                first_crossing(strength_event, p_max, |q| rate.at(q) >= g_f).map(|q| (q, Criterion::Energy))
+            };
+            if let Some((q, criterion)) = q {
+                earliest = earliest.min(q);
+                events.push((Failing { criterion, release_rate: Some(rate.at(q)), ..failing }, q));
+            }
         }
     }
     Ok(events)
@@ -630,6 +641,7 @@ impl Fracturing {
             // the response to the pressure: one more solve at p + Δp
             let probe = p + spec.pressure_step;
             let before = sim.model.particles.stress.clone();
+            let position_at_p = sim.model.particles.position.clone();
             let at_p = (spec.growth == CrackGrowth::Energy).then(|| sim.clone());
             set_water_pressure(sim, probe);
             let probe_label = format!("{name} p = {:.4} MPa (response)", probe / 1e6);
@@ -665,6 +677,19 @@ impl Fracturing {
             self.increment += 1;
             self.pressure = event;
             set_water_pressure(sim, event);
+            // the state at the event is the affine one through p and the probe: solved from there
+            let t = (event - probe) / spec.pressure_step;
+            let pts = &sim.model.particles;
+            relaxer.predict(
+                (0..pts.len())
+                    .map(|i| {
+                        if pts.phase[i] != Phase::Solid {
+                            return [0.0; 2];
+                        }
+                        [0, 1].map(|a| t * (pts.position[i][a] - position_at_p[i][a]))
+                    })
+                    .collect(),
+            );
             summaries.push(relaxer.relax(sim, stage_index, &label(event), Relaxation::LoadCase, observer)?);
             let failing = next.iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).map(|e| e.0).collect();
             self.fail_these(sim, &label(event), failing);

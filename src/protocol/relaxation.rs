@@ -43,9 +43,20 @@ pub struct Relaxer {
     /// The stage of the last run: a new stage restarts the stage displacement, a further load
     /// case of the same stage (a pressure increment, a release after failures) does not.
     stage: Option<usize>,
+    /// The displacement from which the next load case starts, applied once its force reference
+    /// is taken ([`Relaxer::predict`]).
+    predictor: Option<Vec<[f64; 2]>>,
 }
 
 impl Relaxer {
+    /// Starts the next load case from the current state displaced by `du` (a prediction of its
+    /// equilibrium, such as the affine response between two pressures of one topology): its
+    /// residuals stay measured against the force of the load case unpredicted, so the solve
+    /// only has to remove what the prediction missed.
+    pub fn predict(&mut self, du: Vec<[f64; 2]>) {
+        self.predictor = Some(du);
+    }
+
     /// Relaxes the current state to equilibrium as stage `index` (label `name`); the step
     /// limit is an error.
     pub fn relax(
@@ -96,6 +107,8 @@ impl Relaxer {
         mut per_step_failures: Option<&mut Fracturing>,
     ) -> Result<StageSummary, SolverError> {
         let started = Instant::now();
+        // a prediction is for this load case only, whatever ends it
+        let predictor = self.predictor.take();
         let solver = sim.model.scene.solver.clone();
         let ramp = index == 0 && sim.load_factor() < 1.0;
         let dynamic = solver.mode == Mode::Dynamic;
@@ -150,6 +163,9 @@ impl Relaxer {
             if ratio > 1e-3 {
                 return Err(SolverError::UnsupportedLoad { stage: name.to_string(), net_force_ratio: ratio });
             }
+        }
+        if let Some(du) = predictor {
+            sim.apply_displacement(&du)?;
         }
         if solver.direct() {
             return self.solve_directly(sim, name, kind == Relaxation::AfterFailure, observer, started, tiny);
