@@ -184,26 +184,11 @@ impl Cholesky {
 
     /// rhs ← (LLᵀ)⁻¹ rhs.
     fn solve_in_place(&self, mut rhs: MatMut<'_, f64>) {
-        let symbolic = &*self.symbolic;
         match &self.values {
-            FactorValues::Double(values) => {
-                let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
-                LltRef::new(symbolic, values).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs,
-                    Par::Seq,
-                    MemStack::new(&mut memory),
-                );
-            }
+            FactorValues::Double(values) => back_substitute(&self.symbolic, values, rhs),
             FactorValues::Single(values) => {
                 let mut single = Mat::<f32>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(i, j)] as f32);
-                let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<f32>(rhs.ncols(), Par::Seq));
-                LltRef::new(symbolic, values).solve_in_place_with_conj(
-                    Conj::No,
-                    single.as_mut(),
-                    Par::Seq,
-                    MemStack::new(&mut memory),
-                );
+                back_substitute(&self.symbolic, values, single.as_mut());
                 for j in 0..rhs.ncols() {
                     for i in 0..rhs.nrows() {
                         rhs[(i, j)] = single[(i, j)] as f64;
@@ -212,6 +197,12 @@ impl Cholesky {
             }
         }
     }
+}
+
+/// rhs ← (LLᵀ)⁻¹ rhs with the factor `values` on `symbolic`, on one thread.
+fn back_substitute<T: ComplexField>(symbolic: &SymbolicCholesky<usize>, values: &[T], rhs: MatMut<'_, T>) {
+    let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<T>(rhs.ncols(), Par::Seq));
+    LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut memory));
 }
 
 #[derive(Debug, Clone)]
