@@ -223,7 +223,7 @@ fn a_blow_up_names_the_setting_that_caused_it() {
             "non-finite displacement; likely cause: materials.block.E = 1e-300",
             "solver.max_steps",
         ),
-        // issue 13: E = 1e300 'converged' in 0 iterations on a NaN force, E = 1e20 stalled unexplained
+        // issue 13: E = 1e300 'converged' in 0 iterations on a NaN force
         (
             ["solver.method=\"direct\"", "materials.block.E=1e300"],
             "non-finite force at the start of stage \"load\"; likely cause: materials.block.E = 1e300 Pa is too stiff",
@@ -232,12 +232,6 @@ fn a_blow_up_names_the_setting_that_caused_it() {
         (
             [relaxation, "materials.block.E=1e300"],
             "non-finite force at the start of stage \"load\"; likely cause: materials.block.E = 1e300 Pa is too stiff",
-            "solver.cfl",
-        ),
-        (["solver.method=\"direct\"", "materials.block.E=1e20"], "Newton iterations stalled after", "solver.max_steps"),
-        (
-            ["solver.method=\"direct\"", "materials.block.E=1e20"],
-            "likely cause: materials.block.E = 1e20 Pa is too stiff for the loads",
             "solver.cfl",
         ),
         (
@@ -250,4 +244,14 @@ fn a_blow_up_names_the_setting_that_caused_it() {
         assert!(line.contains(cause), "{sets:?}: {line:?} lacks {cause:?}");
         assert!(!line.contains(not), "{sets:?}: {line:?} names {not:?}");
     }
+    // E = 1e20 (a strain of 1e-14) once stalled the direct solve in the round-off of the
+    // positions; the stage displacement is accumulated from the increments now, and it solves
+    let dir = tempfile::tempdir().unwrap();
+    let out = iksph()
+        .args(["run", "patch-test", "--quiet", "--set", "domain.dx=0.1", "--set", "materials.block.E=1e20"])
+        .arg("--out")
+        .arg(dir.path().join("r"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "E = 1e20: {}", String::from_utf8_lossy(&out.stderr));
 }

@@ -8,15 +8,19 @@
 //! 3. Growth runs along the crack line from both tips, symmetric, every failure releasing G_F.
 //! 4. The release solved on patches agrees with the release solved on the whole model.
 //! 5. Initiation from a smooth field (the lining) stays with the strength criterion.
+//! 6. A trial failure changed near it gives the numbers of the change of the whole model.
 
 mod common;
 
 use iksph::config::Scene;
 use iksph::config::builtin::scene_text;
 use iksph::model::Model;
-use iksph::protocol::{self, FractureResult, Silent};
+use iksph::protocol::direct::CHANGED_ROWS_REACH;
+use iksph::protocol::{self, FractureResult, Silent, energy};
 use iksph::sph::Simulation;
-use iksph::sph::particles::{FailureMode, Group};
+use iksph::sph::failure::crack_normal;
+use iksph::sph::particles::{FailureMode, Group, Phase};
+use iksph::sph::stress::Stress;
 
 fn scene(name: &str, overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -183,4 +187,64 @@ fn lining_initiation_stays_with_the_strength_criterion() {
     );
     assert_eq!((a.particle, a.pressure), (b.particle, b.pressure));
     assert_eq!(b.criterion, "strength");
+}
+
+/// A trial failure changes its neighbourhood only (`Simulation::change_topology_near` on the
+/// state's rebased copy, the energy trials' topology change) and gives the numbers of the
+/// change of the whole model: on the 30 m lined tunnel after its first failures (water in
+/// the crack, cut pairs, the fitted layers' interface maps), failing each front particle wet
+/// leaves every force, load, correction matrix and stress, and the stiffness rows of the
+/// patch around it, the same to the bit; and K with its rows within `CHANGED_ROWS_REACH` of
+/// the change assembled anew is the whole K after it. Measured: identical, with the change
+/// recomputing about 1 % of the particles.
+#[test]
+fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
+    let mut o = common::HOMOGENEOUS_LINING_30M.to_vec();
+    o.retain(|s| !s.starts_with("fracture.max_failed"));
+    o.push("fracture.max_failed=3");
+    let (sim, r) = run("lined-tunnel-fracture", &o);
+    assert!(r.failures.len() >= 3, "{}", r.stopped_by);
+    let pressure = r.failures.last().unwrap().pressure;
+    let base = sim.rebased();
+    let stiffness_before = base.stiffness();
+    let front: Vec<usize> = (0..sim.model.particles.len()).filter(|&i| energy::front(&sim)[i]).collect();
+    assert!(!front.is_empty());
+    for &c in front.iter().step_by(front.len().div_ceil(6)) {
+        let fail = |m: &mut Model| {
+            let p = &mut m.particles;
+            p.crack_normal[c] = crack_normal(&p.stress[c]);
+            p.failure[c] = FailureMode::Tensile;
+            p.group[c] = Group::Water;
+            p.make_void(c, Stress::pressure(pressure));
+        };
+        let mut whole = sim.clone();
+        whole.change_topology(fail);
+        whole.continue_stage();
+        let mut near = base.clone();
+        let changed = near.change_topology_near(fail);
+        let share = changed.iter().filter(|&&r| r).count() as f64 / changed.len() as f64;
+        println!("particle {c}: {:.2} % of the particles recomputed", 100.0 * share);
+        assert!(share < 0.1, "particle {c}: the change reached {:.1} % of the model", 100.0 * share);
+        assert_eq!(whole.force, near.force, "particle {c}: forces");
+        assert_eq!(whole.load, near.load, "particle {c}: loads");
+        assert_eq!(whole.correction, near.correction, "particle {c}: corrections");
+        assert_eq!(whole.model.particles.stress, near.model.particles.stress, "particle {c}: stresses");
+        let x = sim.model.particles.reference[c];
+        let reach = 10.0 * sim.model.spacing(c);
+        let rows: Vec<bool> = (0..changed.len())
+            .map(|i| {
+                let y = sim.model.particles.reference[i];
+                near.model.particles.phase[i] == Phase::Solid && (x[0] - y[0]).hypot(x[1] - y[1]) <= reach
+            })
+            .collect();
+        let (a, b) = (whole.stiffness_rows(&rows), near.stiffness_rows(&rows));
+        for i in (0..rows.len()).filter(|&i| rows[i]) {
+            assert_eq!(a.row(i).collect::<Vec<_>>(), b.row(i).collect::<Vec<_>>(), "particle {c}: stiffness row {i}");
+        }
+        // the direct solve's K after failures: the rows near the change assembled into the K
+        // before it are, in one kernel configuration, the whole K after it
+        let rows = near.near_last_change(CHANGED_ROWS_REACH).expect("a failure, no birth");
+        let spliced = stiffness_before.with_rows(&near.stiffness_rows(&rows), &rows);
+        assert!(spliced == near.stiffness(), "particle {c}: K with the rows near the change");
+    }
 }

@@ -57,6 +57,11 @@ pub const LINEAR_TOLERANCE: f64 = 1e-6;
 /// base condition's homogeneous fracturing run (60 m, dx 0.3 m): 419 → 333 GMRES iterations,
 /// the same failures at pressures that moved by 1e-10.
 const FORCING: f64 = 0.1;
+/// Neighbour hops around the particles a topology change changed within which the rows of K
+/// change ([`Factorised::updated`]): the force pass's reach of a change
+/// ([`crate::sph::simulation::CHANGE_REACH`], one hop of margin included) and K's own
+/// three-ring chain from gradients through stresses to forces, less the hop they share.
+pub const CHANGED_ROWS_REACH: usize = 6;
 /// Newton iterations per solve before the solve gives up.
 pub const MAX_ITERATIONS: u64 = 50;
 /// Asymmetry max |K − Kᵀ| / max |K| below which K is factorised by Cholesky.
@@ -351,17 +356,43 @@ impl Factorised {
         assembly_s: f64,
     ) -> Result<Factorised, SolverError> {
         let started = Instant::now();
-        let (factor, factorization) = Self::factor(sim, stage, &stiffness, &numbering)?;
+        let asymmetry = stiffness.asymmetry();
+        let (factor, factorization) = Self::factor(sim, stage, &stiffness, asymmetry, &numbering)?;
         let factorization_s = started.elapsed().as_secs_f64();
-        Ok(Self::with_factor(sim, stiffness, numbering, factor, factorization, assembly_s, factorization_s))
+        let times = (assembly_s, factorization_s);
+        Ok(Self::with_factor(sim, stiffness, asymmetry, numbering, factor, factorization, times))
     }
 
     /// Assembles K at the current state of `sim` and keeps `earlier`'s factor (of an earlier
     /// topology of the same model) as its preconditioner, where that factor's unknowns cover
     /// the new ones; else factorises K as [`Factorised::new`]. A solve on which the kept factor
-    /// stops paying off factorises K then (`STALE_FACTOR_ITERATIONS`).
+    /// stops paying off factorises K then (`STALE_FACTOR_ITERATIONS`). Where the factor is kept
+    /// after one topology change without births (failures) of a supported model, only the rows
+    /// of K within [`CHANGED_ROWS_REACH`] neighbours of the changed particles are assembled
+    /// anew and the rest kept from `earlier`: the change's rows are exact, the rest differ from
+    /// the current kernel configuration's (which a topology change re-evaluates) by the strain
+    /// since `earlier`'s assembly, about 1e-4 — the size of the Newton iteration's own
+    /// linearisation error — and Newton on the real force operator converges to the same
+    /// equilibrium.
     pub fn updated(earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
-        let (stiffness, assembly_s) = Self::assemble(sim);
+        let exhausted =
+            earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
+        // a model without supports finds its free rigid modes as K's null space, which only a
+        // K of one kernel configuration has exactly
+        let spliced = sim.model.boundary.restrains_rigid_motion();
+        let near = if exhausted || !spliced || sim.topology_version() != earlier.topology_version + 1 {
+            None
+        } else {
+            sim.near_last_change(CHANGED_ROWS_REACH)
+        };
+        let (stiffness, assembly_s) = match near {
+            Some(rows) => {
+                let started = Instant::now();
+                let stiffness = earlier.stiffness.with_rows(&sim.stiffness_rows(&rows), &rows);
+                (stiffness, started.elapsed().as_secs_f64())
+            }
+            None => Self::assemble(sim),
+        };
         let numbering = Self::numbering(sim, &stiffness, stage)?;
         let covered = numbering.free_modes.len() == earlier.free_modes.len()
             && numbering.unknown.len() == earlier.factor_unknown.len()
@@ -370,15 +401,15 @@ impl Factorised {
                 .iter()
                 .zip(&earlier.factor_unknown)
                 .all(|(new, old)| (0..2).all(|a| new[a] == usize::MAX || old[a] != usize::MAX));
-        let exhausted =
-            earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
         if !covered || exhausted {
             // the earlier factor's memory is free before the new one is computed
             drop(earlier);
             return Self::factorise(sim, stage, stiffness, numbering, assembly_s);
         }
         let Factorised { factor, factor_unknown, factor_unknowns, most_linear_iterations, report, .. } = earlier;
-        let mut out = Self::with_factor(sim, stiffness, numbering, factor, report.factorization, assembly_s, 0.0);
+        let asymmetry = stiffness.asymmetry();
+        let mut out =
+            Self::with_factor(sim, stiffness, asymmetry, numbering, factor, report.factorization, (assembly_s, 0.0));
         out.factor_unknown = factor_unknown;
         out.factor_unknowns = factor_unknowns;
         out.most_linear_iterations = most_linear_iterations;
@@ -452,15 +483,16 @@ impl Factorised {
         Ok(Numbering { unknown, unknowns, free_modes, pinned_modes })
     }
 
-    /// The factor of K (or of its compact symmetric part) in `numbering`, and its label.
+    /// The factor of K (or of its compact symmetric part) in `numbering`, and its label; K's
+    /// `asymmetry` decides which.
     fn factor(
         sim: &Simulation,
         stage: &str,
         stiffness: &Stiffness,
+        asymmetry: f64,
         numbering: &Numbering,
     ) -> Result<(Factor, &'static str), SolverError> {
         let (unknown, unknowns) = (&numbering.unknown, numbering.unknowns);
-        let asymmetry = stiffness.asymmetry();
         // The factor: Cholesky of K where K is symmetric and has no hourglass coupling beyond two
         // kernel radii; else of the symmetric part ½(P + Pᵀ) of the compact stiffness P (K less
         // the neighbours' hourglass stress: less than half the non-zeros and a much smaller
@@ -497,16 +529,17 @@ impl Factorised {
         })
     }
 
-    /// The factorised stiffness of the current topology of `sim` with `factor` in its own
-    /// numbering (the caller changes that for a kept factor).
+    /// The factorised stiffness of the current topology of `sim` (K with its asymmetry) with
+    /// `factor` in its own numbering (the caller changes that for a kept factor); `times`: the
+    /// assembly's and the factorisation's (s).
     fn with_factor(
         sim: &Simulation,
         stiffness: Stiffness,
+        asymmetry: f64,
         numbering: Numbering,
         factor: Factor,
         factorization: &'static str,
-        assembly_s: f64,
-        factorization_s: f64,
+        (assembly_s, factorization_s): (f64, f64),
     ) -> Factorised {
         let p = &sim.model.particles;
         let Numbering { unknown, unknowns, free_modes, pinned_modes } = numbering;
@@ -514,7 +547,7 @@ impl Factorised {
             factorization,
             unknowns,
             non_zeros: stiffness.non_zeros(),
-            asymmetry: stiffness.asymmetry(),
+            asymmetry,
             pinned_modes,
             reused_factorization: false,
             factor_age: 0,
@@ -551,7 +584,7 @@ impl Factorised {
             free_modes: self.free_modes.clone(),
             pinned_modes: self.report.pinned_modes,
         };
-        let (factor, factorization) = Self::factor(sim, stage, &self.stiffness, &numbering)?;
+        let (factor, factorization) = Self::factor(sim, stage, &self.stiffness, self.report.asymmetry, &numbering)?;
         self.factor = factor;
         self.factor_unknown = numbering.unknown;
         self.factor_unknowns = numbering.unknowns;

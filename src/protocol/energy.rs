@@ -13,13 +13,17 @@
 //! The release is measured, not estimated: the candidate is failed on a copy of the model,
 //! with the debris and the water it lets in as a real failure would, and the copy is brought
 //! to equilibrium by the direct solve, on patches around the candidate or on the whole model
-//! (`fracture.release_radius`). For the linear system the drop of the potential
+//! (`fracture.release_radius`). On patches the copy is one of the state's rebased copy
+//! ([`trial_base`]), on which the failure recomputes only its neighbourhood
+//! ([`Simulation::change_topology_near`]), to the bit what a change of the whole copy gives. For the linear system the drop of the potential
 //! energy is then exactly ΔΠ = Σ U + ½ rᵀ Δu: the strain energy U = ½ σ:S:σ V the failed
 //! particles held and the work of the out-of-balance force r the failure leaves (the
 //! released stress, the water on the new faces) over the displacement Δu = K'⁻¹ r to the new
 //! equilibrium. Between topology changes the state is affine in the water pressure, and so
 //! are r, Δu and σ; from the states at two pressures, G(q) = ΔΠ(q)/Δa is a quadratic in q
 //! exactly, and the pressure at which a candidate's release reaches G_F needs no more solves.
+
+use std::borrow::Cow;
 
 use faer::Mat;
 use faer::linalg::solvers::Solve as _;
@@ -28,7 +32,7 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
-use super::pressurization::{Criterion, Failing, apply_failures, with_debris};
+use super::pressurization::{Criterion, Failing, apply_failures, apply_failures_near, with_debris};
 use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stress::Stress;
 use crate::sph::{Simulation, SolverError};
@@ -86,20 +90,35 @@ struct Trial {
     release: Vec<[f64; 2]>,
 }
 
-/// Fails particle c (and its debris) on a copy of `state` at water pressure `pressure`.
-fn fail_on_copy(state: &Simulation, c: usize, pressure: f64) -> Trial {
-    let mut sim = state.clone();
+/// The state on which the trial failures of `state` are made: where the release is solved on
+/// patches, a rebased copy ([`Simulation::rebased`]: its kernel configuration made the current
+/// one, as the trial's topology change would make it), so that each trial recomputes only
+/// its neighbourhood — the same numbers as a change of the whole copy, one global change per
+/// state instead of per trial; on the whole model, the state itself.
+pub fn trial_base(state: &Simulation) -> Cow<'_, Simulation> {
+    if release_radius(state) > 0.0 { Cow::Owned(state.rebased()) } else { Cow::Borrowed(state) }
+}
+
+/// Fails particle c (and its debris) on a copy of `base` ([`trial_base`]) at water pressure
+/// `pressure`.
+fn fail_on_copy(base: &Simulation, c: usize, pressure: f64) -> Trial {
+    let mut sim = base.clone();
     let failing = with_debris(&sim, vec![Failing::by_strength(c, FailureMode::Tensile)]);
-    let failed = failing.iter().map(|f| (f.particle, state.model.particles.stress[f.particle])).collect();
-    apply_failures(&mut sim, &failing, pressure);
-    sim.continue_stage();
+    let failed = failing.iter().map(|f| (f.particle, base.model.particles.stress[f.particle])).collect();
+    let near = if release_radius(base) > 0.0 {
+        apply_failures_near(&mut sim, &failing, pressure)
+    } else {
+        apply_failures(&mut sim, &failing, pressure);
+        sim.continue_stage();
+        vec![true; base.model.particles.len()]
+    };
     let p = &sim.model.particles;
     let raw: Vec<[f64; 2]> =
         (0..p.len()).map(|i| if p.phase[i] == Phase::Solid { sim.force[i] } else { [0.0; 2] }).collect();
     let mut release = raw.clone();
     self_equilibrate(&mut release, &p.reference, &p.mass);
     let correction: Vec<[f64; 2]> = release.iter().zip(&raw).map(|(b, r)| [b[0] - r[0], b[1] - r[1]]).collect();
-    sim.add_carried_force(&correction);
+    sim.add_carried_force_near(&correction, &near);
     Trial { sim, failed, release }
 }
 
@@ -318,8 +337,8 @@ impl ReleaseRate {
 }
 
 /// G(q) of failing particle c from its trial failures on the equilibrium states `at` (water
-/// pressure `from`) and `probe` (pressure `to`) of the same topology: one factorisation, two
-/// solves (see the module docs).
+/// pressure `from`) and `probe` (pressure `to`) of the same topology, each given as its
+/// [`trial_base`]: one factorisation, two solves (see the module docs).
 pub fn release_rate(
     at: &Simulation,
     probe: &Simulation,
@@ -345,7 +364,8 @@ pub fn release_rate(
     Ok(ReleaseRate { from, to, coefficients })
 }
 
-/// G (J/m²) of failing particle c at the equilibrium state `state` (water pressure `pressure`).
+/// G (J/m²) of failing particle c at the equilibrium state whose [`trial_base`] is `state`
+/// (water pressure `pressure`).
 pub fn release_rate_now(state: &Simulation, pressure: f64, c: usize) -> Result<f64, SolverError> {
     let mut trial = fail_on_copy(state, c, pressure);
     let du = Solver::new(release_radius(state)).displacement(&mut trial, c)?;
@@ -371,10 +391,11 @@ pub fn coupled(
     // the trials are independent: a few at a time, one per thread (each holds a copy of the
     // model), their results taken in the violators' order whatever the threads
     let at_front: Vec<usize> = violators.iter().map(|v| v.0).filter(|&i| front[i]).collect();
+    let base = if at_front.is_empty() { Cow::Borrowed(state) } else { trial_base(state) };
     let mut rates = Vec::with_capacity(at_front.len());
     for chunk in at_front.chunks(rayon::current_num_threads().max(1)) {
         let chunk_rates: Vec<Result<f64, SolverError>> =
-            chunk.par_iter().map(|&i| release_rate_now(state, pressure, i)).collect();
+            chunk.par_iter().map(|&i| release_rate_now(&base, pressure, i)).collect();
         for rate in chunk_rates {
             rates.push(rate?);
         }

@@ -20,7 +20,7 @@ use crate::geometry::LiningZone;
 use crate::sph::failure::{crack_normal, failure_index, failure_mode};
 use crate::sph::particles::{FailureMode, Group, Phase, Strength};
 use crate::sph::stress::Stress;
-use crate::sph::{Simulation, SolverError};
+use crate::sph::{Model, Simulation, SolverError};
 
 /// One failed particle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -160,15 +160,17 @@ fn energy_events(
     let (mut candidates, mut events): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
     candidates.sort_by(|a, b| a.1.total_cmp(&b.1));
     let mut earliest = events.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    let mut bases = None;
     // the trials run a few at a time, one per thread; their results are taken in order as if
     // one by one, so a trial past the stop changes nothing
     for chunk in candidates.chunks(rayon::current_num_threads().max(1)) {
         if chunk[0].1 > earliest * (1.0 + TIE_TOLERANCE) {
             break;
         }
+        let (at_base, probe_base) = bases.get_or_insert_with(|| (energy::trial_base(at_p), energy::trial_base(probe)));
         let rates: Vec<Result<energy::ReleaseRate, SolverError>> = chunk
             .par_iter()
-            .map(|(failing, _)| energy::release_rate(at_p, probe, p, probe_pressure, failing.particle))
+            .map(|(failing, _)| energy::release_rate(at_base, probe_base, p, probe_pressure, failing.particle))
             .collect();
         for (&(failing, strength_event), rate) in chunk.iter().zip(rates) {
             if strength_event > earliest * (1.0 + TIE_TOLERANCE) {
@@ -373,31 +375,47 @@ pub(super) fn with_debris(sim: &Simulation, mut failed: Vec<Failing>) -> Vec<Fai
 /// stress they carried, and at a water pressure above zero water follows connected cracks at
 /// once (flow is fast against the loading).
 pub(super) fn apply_failures(sim: &mut Simulation, failed: &[Failing], pressure: f64) {
-    let d_t = sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.search_radius(sim.model.lattice.dx));
-    sim.change_topology(|model| {
-        let p = &mut model.particles;
-        for f in failed {
-            if f.criterion != Criterion::Debris {
-                p.crack_normal[f.particle] = crack_normal(&p.stress[f.particle]);
-            }
-            p.failure[f.particle] = f.mode;
-            p.group[f.particle] = Group::Fissure;
-            p.make_void(f.particle, Stress::ZERO);
+    let d_t = search_radius(sim);
+    sim.change_topology(|model| fail(model, failed, pressure, d_t));
+}
+
+/// [`apply_failures`] on a rebased state (a trial failure, `crate::protocol::energy`), the
+/// forces evaluated, at the cost of the failures' neighbourhood
+/// ([`Simulation::change_topology_near`]); returns the particles recomputed.
+pub(super) fn apply_failures_near(sim: &mut Simulation, failed: &[Failing], pressure: f64) -> Vec<bool> {
+    let d_t = search_radius(sim);
+    sim.change_topology_near(|model| fail(model, failed, pressure, d_t))
+}
+
+/// The water's search radius d_t of a fracturing run (m).
+fn search_radius(sim: &Simulation) -> f64 {
+    sim.model.scene.fracture.as_ref().map_or(0.0, |f| f.search_radius(sim.model.lattice.dx))
+}
+
+/// The change of the model that failures make (see [`apply_failures`]).
+fn fail(model: &mut Model, failed: &[Failing], pressure: f64, d_t: f64) {
+    let p = &mut model.particles;
+    for f in failed {
+        if f.criterion != Criterion::Debris {
+            p.crack_normal[f.particle] = crack_normal(&p.stress[f.particle]);
         }
-        if pressure > 0.0 {
-            let cracks: Vec<_> = model.cracks.iter().map(|c| (c.a, c.b)).collect();
-            loop {
-                let wet = wet_fissures(&p.reference, &p.group, &cracks, d_t);
-                if wet.is_empty() {
-                    break;
-                }
-                for i in wet {
-                    p.group[i] = Group::Water;
-                    p.stress[i] = Stress::pressure(pressure);
-                }
+        p.failure[f.particle] = f.mode;
+        p.group[f.particle] = Group::Fissure;
+        p.make_void(f.particle, Stress::ZERO);
+    }
+    if pressure > 0.0 {
+        let cracks: Vec<_> = model.cracks.iter().map(|c| (c.a, c.b)).collect();
+        loop {
+            let wet = wet_fissures(&p.reference, &p.group, &cracks, d_t);
+            if wet.is_empty() {
+                break;
+            }
+            for i in wet {
+                p.group[i] = Group::Water;
+                p.stress[i] = Stress::pressure(pressure);
             }
         }
-    });
+    }
 }
 
 /// The fracturing state carried through a run (the protocol of the module docs).

@@ -109,10 +109,9 @@ pub struct GradientInput<'a> {
     pub pair_crack: &'a [u32],
     /// Positions of the kernel configuration (particles then ghosts).
     pub kernel_points: &'a [[f64; 2]],
-    /// Current positions (particles then ghosts).
-    pub points: &'a [[f64; 2]],
-    /// Positions when the stage began (particles then ghosts).
-    pub stage_points: &'a [[f64; 2]],
+    /// Displacement since the stage began (particles then ghosts), accumulated from the
+    /// increments, not differenced from positions.
+    pub stage_displacement: &'a [[f64; 2]],
     /// Particles then ghosts as their neighbours see them.
     pub point_states: &'a [PointState],
     /// The cracks (their water pressure loads crack-crossing pairs).
@@ -123,6 +122,8 @@ pub struct GradientInput<'a> {
     pub hourglass: bool,
     /// Whether water carriers act with the directional form (paper eq. 11).
     pub directional: bool,
+    /// The particles to compute (`None`: all); the others get the non-solid's values.
+    pub rows: Option<&'a [bool]>,
 }
 
 /// Corrected gradients and the own carrier load of one particle.
@@ -138,15 +139,15 @@ pub struct ParticleGradient {
     pub carrier: CarrierLoad,
 }
 
-/// The gradients of every particle in one neighbour pass (zero, L = I for non-solids).
+/// The gradients of every particle in one neighbour pass (zero, L = I for non-solids and
+/// the particles outside `rows`).
 pub fn compute(input: &GradientInput) -> Vec<ParticleGradient> {
     let p = input.particles;
-    let (points, stage) = (input.points, input.stage_points);
-    let displacement = |j: usize| [points[j][0] - stage[j][0], points[j][1] - stage[j][1]];
+    let displacement = |j: usize| input.stage_displacement[j];
     (0..p.len())
         .into_par_iter()
         .map(|i| {
-            if p.phase[i] != Phase::Solid {
+            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
                 return ParticleGradient {
                     velocity: ZERO,
                     displacement: ZERO,

@@ -87,6 +87,8 @@ pub struct InterfaceInput<'a> {
     pub point_states: &'a [super::particles::PointState],
     /// The correction matrix L_i of each particle.
     pub correction: &'a [Mat2],
+    /// The particles to compute (`None`: all); None for the others.
+    pub rows: Option<&'a [bool]>,
 }
 
 /// The particle (itself, or a ghost's source) that point j stands for.
@@ -95,7 +97,7 @@ fn source(ghosts: &[Ghost], n: usize, j: usize) -> Option<usize> {
 }
 
 /// The map of every solid particle with solid neighbours of another material (None elsewhere,
-/// and where the moduli of both sides are equal).
+/// where the moduli of both sides are equal, and outside `rows`).
 pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
     let (p, ghosts) = (&input.model.particles, &input.model.ghosts);
     let n = p.len();
@@ -103,7 +105,7 @@ pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
     (0..n)
         .into_par_iter()
         .map(|i| {
-            if p.phase[i] != Phase::Solid {
+            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
                 return None;
             }
             let start = input.neighbours.offsets[i];

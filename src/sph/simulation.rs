@@ -30,7 +30,7 @@ use super::interface::{self, InterfaceInput, InterfaceStrain};
 use super::material::mie_gruneisen_tangent;
 use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
-use super::particles::{FailureMode, Phase, PointState};
+use super::particles::{FailureMode, Particles, Phase, PointState};
 use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
@@ -46,6 +46,12 @@ pub const SUPPORT_ROUND_OFF: f64 = 1e-9;
 pub fn setting_value(v: f64) -> String {
     if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() { format!("{v}") } else { format!("{v:e}") }
 }
+
+/// Neighbour hops within which a change of particles (phase, group, stress, crack) reaches
+/// every quantity of the force pass: the cut pairs and gradients of their neighbours, the
+/// interface maps, second-row loads and hourglass terms one further, the forces one further
+/// again, and one hop of margin ([`Simulation::change_topology_near`]).
+pub const CHANGE_REACH: usize = 4;
 
 /// Poisson's ratio above which a blow-up is put down to near-incompressibility.
 const NEAR_INCOMPRESSIBLE: f64 = 0.49;
@@ -85,8 +91,12 @@ pub struct Simulation {
     pub velocity_gradient: Vec<Mat2>,
     /// Corrected gradient of the displacement since the stage began (hourglass control).
     displacement_gradient: Vec<Mat2>,
-    /// Positions of particles then ghosts when the current stage began.
-    stage_points: Vec<[f64; 2]>,
+    /// Displacement of each particle since the current stage began (or the last topology
+    /// change), accumulated from its increments: a difference of positions would carry their
+    /// round-off (1e-16 of coordinates of metres, against displacements of micrometres).
+    displacement: Vec<[f64; 2]>,
+    /// The same of particles then ghosts (a mirror ghost's mirrored, a fixed one's zero).
+    stage_displacement: Vec<[f64; 2]>,
     /// Kernel-gradient correction matrix L_i of each particle (identity when off).
     pub correction: Vec<Mat2>,
     /// The own-side strain map of each particle at a material interface (empty when
@@ -113,6 +123,8 @@ pub struct Simulation {
     topology_version: u64,
     /// Remove the net force (releases after failures on a model without supports).
     remove_net_force: bool,
+    /// The particles the last topology change changed (None: none yet, or a birth).
+    last_change: Option<Vec<bool>>,
     energy_bound: f64,
     /// Names of the physics modules active in this run.
     pub modules: Vec<String>,
@@ -188,7 +200,8 @@ impl Simulation {
             kernel_points: Vec::new(),
             velocity_gradient: vec![ZERO; n],
             displacement_gradient: vec![ZERO; n],
-            stage_points: Vec::new(),
+            displacement: vec![[0.0; 2]; n],
+            stage_displacement: Vec::new(),
             correction: vec![IDENTITY; n],
             interface_strain: Vec::new(),
             load: vec![None; n],
@@ -201,12 +214,12 @@ impl Simulation {
             load_factor: if ramp { 0.0 } else { 1.0 },
             topology_version: 0,
             remove_net_force: false,
+            last_change: None,
             energy_bound: f64::INFINITY,
             modules,
             model,
         };
         sim.refresh_points();
-        sim.stage_points.clone_from(&sim.points);
         sim.rebuild_neighbours();
         sim.compute_pair_kernel();
         sim
@@ -245,6 +258,17 @@ impl Simulation {
         self.points.clear();
         self.points.extend_from_slice(&p.position);
         self.points.extend(self.ghost_states.iter().map(|g| g.position));
+        self.stage_displacement.clone_from(&self.displacement);
+        self.stage_displacement.extend(self.model.ghosts.iter().map(|g| match g.source {
+            Some(s) if g.mirrors.iter().any(Option::is_some) => {
+                let mut u = self.displacement[s];
+                for (axis, _) in g.mirrors.iter().flatten() {
+                    u[*axis] = -u[*axis];
+                }
+                u
+            }
+            _ => [0.0; 2],
+        }));
         self.point_states.clear();
         let current_volumes = self.model.scene.solver.kinematics == Kinematics::Updated;
         self.point_states.extend((0..p.len()).map(|j| {
@@ -326,12 +350,21 @@ impl Simulation {
             }
             self.neighbours = NeighbourList { offsets, indices };
         }
+        self.pair_crack = self.cut_pairs(None);
+        self.rebuild.mark_built(&self.points);
+    }
+
+    /// What cuts each pair ([`Simulation::pair_crack`]) of the particles in `rows` (`None`: all;
+    /// the other rows keep theirs): the crack lines, and with `fracture.opaque_failures` the
+    /// failed particles' cracks — a failed particle cuts the pairs that cross the crack through
+    /// it (its cell's chord perpendicular to σ1 at failure), so a chain of failed particles
+    /// separates its two sides.
+    fn cut_pairs(&self, rows: Option<&[bool]>) -> Vec<u32> {
         let cracks = &self.model.cracks;
         let points = &self.points;
         let nl = &self.neighbours;
         let p = &self.model.particles;
-        // a failed particle cuts the pairs that cross the crack through it (its cell's chord
-        // perpendicular to σ1 at failure): a chain of failed particles separates its two sides
+        let n = p.len();
         let opaque = self.model.scene.fracture.as_ref().is_some_and(|f| f.opaque_failures());
         let segments: Vec<Option<([f64; 2], [f64; 2])>> = (0..n)
             .map(|k| {
@@ -340,65 +373,73 @@ impl Simulation {
                     .then(|| crack_segment(points[k], normal, self.model.spacing(k)))
             })
             .collect();
-        self.pair_crack = if cracks.is_empty() && segments.iter().all(Option::is_none) {
-            vec![0; nl.indices.len()]
-        } else {
-            let segments = &segments;
-            (0..n)
-                .into_par_iter()
-                .flat_map_iter(|i| {
-                    let blockers: Vec<usize> =
-                        nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect();
-                    nl.of(i).iter().map(move |&j| {
-                        let (xi, xj) = (points[i], points[j as usize]);
-                        if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
-                            return k as u32 + 1;
-                        }
-                        blockers
-                            .iter()
-                            .find(|&&k| {
-                                let (a, b) = segments[k].expect("a blocker has a crack");
-                                k != j as usize && k != i && segments_cross(xi, xj, a, b)
-                            })
-                            .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
-                    })
+        if cracks.is_empty() && segments.iter().all(Option::is_none) {
+            return vec![0; nl.indices.len()];
+        }
+        let segments = &segments;
+        (0..n)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let kept = rows.is_some_and(|rows| !rows[i]);
+                let blockers: Vec<usize> = if kept {
+                    Vec::new()
+                } else {
+                    nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect()
+                };
+                let start = nl.offsets[i];
+                nl.of(i).iter().enumerate().map(move |(pair, &j)| {
+                    if kept {
+                        return self.pair_crack[start + pair];
+                    }
+                    let (xi, xj) = (points[i], points[j as usize]);
+                    if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
+                        return k as u32 + 1;
+                    }
+                    blockers
+                        .iter()
+                        .find(|&&k| {
+                            let (a, b) = segments[k].expect("a blocker has a crack");
+                            k != j as usize && k != i && segments_cross(xi, xj, a, b)
+                        })
+                        .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
                 })
-                .collect()
-        };
-        self.rebuild.mark_built(&self.points);
+            })
+            .collect()
     }
 
     /// Velocity gradients, correction matrices and carrier loads of all solid particles
-    /// (one neighbour pass, then the second-row averaging of the carrier load).
-    fn compute_velocity_gradients(&mut self) {
+    /// (one neighbour pass, then the second-row averaging of the carrier load); with `rows`
+    /// (inner, outer: the inner particles and their neighbours), the gradients and interface
+    /// maps of the outer particles and the loads of the inner ones, the others kept.
+    fn compute_velocity_gradients(&mut self, rows: Option<(&[bool], &[bool])>) {
         let s = &self.model.scene.solver;
+        let outer = rows.map(|(_, outer)| outer);
         let grads = gradient::compute(&GradientInput {
             particles: &self.model.particles,
             neighbours: &self.neighbours,
             pair_kernel: &self.pair_kernel,
             pair_crack: &self.pair_crack,
             kernel_points: &self.kernel_points,
-            points: &self.points,
-            stage_points: &self.stage_points,
+            stage_displacement: &self.stage_displacement,
             point_states: &self.point_states,
             cracks: &self.model.cracks,
             correction: s.correction,
             hourglass: s.hourglass > 0.0,
             directional: s.water_form == WaterForm::Directional,
+            rows: outer,
         });
-        self.velocity_gradient.clear();
-        self.displacement_gradient.clear();
-        self.correction.clear();
+        let computed = |i: usize| outer.is_none_or(|outer| outer[i]);
         let mut own_load = Vec::with_capacity(grads.len());
-        for g in grads {
-            self.velocity_gradient.push(g.velocity);
-            self.displacement_gradient.push(g.displacement);
-            self.correction.push(g.correction);
+        for (i, g) in grads.into_iter().enumerate() {
+            if computed(i) {
+                self.velocity_gradient[i] = g.velocity;
+                self.displacement_gradient[i] = g.displacement;
+                self.correction[i] = g.correction;
+            }
             own_load.push(g.carrier);
         }
-        self.interface_strain.clear();
         if s.interface_strain && s.correction && self.model.scene.domain.layout == Layout::Fitted {
-            self.interface_strain = interface::strain_maps(&InterfaceInput {
+            let maps = interface::strain_maps(&InterfaceInput {
                 model: &self.model,
                 neighbours: &self.neighbours,
                 pair_kernel: &self.pair_kernel,
@@ -406,15 +447,38 @@ impl Simulation {
                 kernel_points: &self.kernel_points,
                 point_states: &self.point_states,
                 correction: &self.correction,
+                rows: outer,
             });
-            for (g, map) in self.velocity_gradient.iter_mut().zip(&self.interface_strain) {
-                if let Some(map) = map {
+            if outer.is_none() {
+                self.interface_strain = maps;
+            } else {
+                for (i, map) in maps.into_iter().enumerate().filter(|&(i, _)| computed(i)) {
+                    self.interface_strain[i] = map;
+                }
+            }
+            for (i, (g, map)) in self.velocity_gradient.iter_mut().zip(&self.interface_strain).enumerate() {
+                if let Some(map) = map.as_ref().filter(|_| computed(i)) {
                     *g = map.own_gradient(*g);
                 }
             }
+        } else {
+            self.interface_strain.clear();
         }
-        self.load =
-            carrier_load::second_row(&self.model.particles.phase, &self.neighbours, &self.pair_kernel, &own_load);
+        let inner = rows.map(|(inner, _)| inner);
+        let load = carrier_load::second_row(
+            &self.model.particles.phase,
+            &self.neighbours,
+            &self.pair_kernel,
+            &own_load,
+            inner,
+        );
+        if let Some(inner) = inner {
+            for (i, l) in load.into_iter().enumerate().filter(|&(i, _)| inner[i]) {
+                self.load[i] = l;
+            }
+        } else {
+            self.load = load;
+        }
     }
 
     /// Density, pressure and deviatoric stress update of the solids over dt, or (`dt` None) by
@@ -459,8 +523,10 @@ impl Simulation {
     }
 
     /// Out-of-balance forces and accelerations of the solids (the terms are in
-    /// [`crate::sph::forces`]), then the removal of rigid modes when it is on.
-    fn compute_forces(&mut self) {
+    /// [`crate::sph::forces`]), then the removal of rigid modes when it is on; with `rows`
+    /// (inner, outer as [`Simulation::compute_velocity_gradients`]) of the inner particles only,
+    /// the others kept.
+    fn compute_forces(&mut self, rows: Option<(&[bool], &[bool])>) {
         let s = &self.model.scene.solver;
         let h = self.model.smoothing_length;
         let results = forces::compute(&ForceInput {
@@ -470,7 +536,7 @@ impl Simulation {
             pair_kernel: &self.pair_kernel,
             pair_crack: &self.pair_crack,
             points: &self.points,
-            stage_points: &self.stage_points,
+            stage_displacement: &self.stage_displacement,
             kernel_points: &self.kernel_points,
             point_states: &self.point_states,
             correction: &self.correction,
@@ -481,15 +547,19 @@ impl Simulation {
             artificial_stress: s.artificial_stress,
             w_dx: self.model.kernel.value(self.model.lattice.dx, h),
             hourglass: s.hourglass,
+            rows,
         });
         let p = &mut self.model.particles;
         for (i, (f, a)) in results.into_iter().enumerate() {
-            self.force[i] = f;
-            p.acceleration[i] = a;
+            if rows.is_none_or(|(inner, _)| inner[i]) {
+                self.force[i] = f;
+                p.acceleration[i] = a;
+            }
         }
         if self.remove_net_force {
             // no support: the small net force and moment of a release after failures would
             // drive a rigid motion that never settles; both are removed as rigid accelerations
+            debug_assert!(rows.is_none(), "a change near a few particles of a model without supports");
             let solid: Vec<usize> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).collect();
             rigid_modes::remove(&solid, &p.mass, &p.position, &mut self.force, &mut p.acceleration);
         }
@@ -538,9 +608,15 @@ impl Simulation {
 
     /// Recomputes stress-dependent forces for the current state (after a stage change).
     pub fn evaluate(&mut self) {
+        self.evaluate_rows(None);
+    }
+
+    /// [`Simulation::evaluate`] of the inner particles of `rows` (inner, outer: the inner ones
+    /// and their neighbours; `None`: all), the others kept.
+    fn evaluate_rows(&mut self, rows: Option<(&[bool], &[bool])>) {
         self.refresh_points();
-        self.compute_velocity_gradients();
-        self.compute_forces();
+        self.compute_velocity_gradients(rows);
+        self.compute_forces(rows);
     }
 
     /// One leapfrog step with viscous damping coefficient `damping` (1/s); returns the
@@ -558,6 +634,7 @@ impl Simulation {
                 for a in 0..2 {
                     p.velocity[i][a] = c1 * p.velocity[i][a] + c2 * p.acceleration[i][a];
                     p.position[i][a] += dt * p.velocity[i][a];
+                    self.displacement[i][a] += dt * p.velocity[i][a];
                 }
             }
         }
@@ -569,11 +646,11 @@ impl Simulation {
         if rebuilt || self.model.scene.solver.kinematics == Kinematics::Updated {
             self.compute_pair_kernel();
         }
-        self.compute_velocity_gradients();
+        self.compute_velocity_gradients(None);
         self.update_stress(Some(dt));
         self.refresh_points();
         self.previous_force.clone_from(&self.force);
-        self.compute_forces();
+        self.compute_forces(None);
         self.step += 1;
         self.time += dt;
         self.check_health()?;
@@ -814,9 +891,33 @@ impl Simulation {
     /// error of the rock's large hoop stress against the lining's small one; a failed
     /// particle releases exactly the stress it carried.
     pub fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
-        let old_phase = self.model.particles.phase.clone();
-        let old_stress = self.model.particles.stress.clone();
+        let before = self.model.particles.clone();
         apply(&mut self.model);
+        self.changed_topology(&before);
+    }
+
+    /// The particles whose phase, group, stress or crack differ from `before`, and whether
+    /// one of them was born (became solid).
+    fn changes_from(&self, before: &Particles) -> (Vec<bool>, bool) {
+        let p = &self.model.particles;
+        let changed = (0..p.len())
+            .map(|i| {
+                before.phase[i] != p.phase[i]
+                    || before.group[i] != p.group[i]
+                    || before.stress[i] != p.stress[i]
+                    || before.crack_normal[i] != p.crack_normal[i]
+            })
+            .collect();
+        let born = (0..p.len()).any(|i| before.phase[i] != Phase::Solid && p.phase[i] == Phase::Solid);
+        (changed, born)
+    }
+
+    /// The rest of [`Simulation::change_topology`] after the change, from the particles
+    /// before it.
+    fn changed_topology(&mut self, before: &Particles) {
+        let (changed, born) = self.changes_from(before);
+        self.last_change = (!born).then_some(changed);
+        let (old_phase, old_stress) = (&before.phase, &before.stress);
         let p = &mut self.model.particles;
         let new_stress = p.stress.clone();
         for i in 0..p.len() {
@@ -827,7 +928,7 @@ impl Simulation {
         self.refresh_points();
         self.rebuild_neighbours();
         self.compute_pair_kernel();
-        self.stage_points.clone_from(&self.points);
+        self.displacement.fill([0.0; 2]);
         self.carried_force.iter_mut().for_each(|c| *c = [0.0; 2]);
         self.topology_version += 1;
         self.evaluate();
@@ -838,7 +939,92 @@ impl Simulation {
         }
         p.stress = new_stress;
         self.refresh_points();
-        self.add_formation_stress(&old_phase, &old_stress);
+        self.add_formation_stress(old_phase, old_stress);
+    }
+
+    /// The particles within `hops` neighbours of those that the last topology change changed
+    /// (phase, group, stress, crack); None before any change and after a birth (its
+    /// interface's formation stress reaches further).
+    pub fn near_last_change(&self, hops: usize) -> Option<Vec<bool>> {
+        let mut near = self.last_change.clone()?;
+        for _ in 0..hops {
+            near = self.with_neighbours(&near);
+        }
+        Some(near)
+    }
+
+    /// A copy of this state with its kernel configuration made the current one — a topology
+    /// change that changes nothing, its out-of-balance force carried — and its forces
+    /// evaluated: the base on which [`Simulation::change_topology_near`] changes a few
+    /// particles as [`Simulation::change_topology`] would, at the cost of their neighbourhood.
+    pub fn rebased(&self) -> Simulation {
+        let mut base = self.clone();
+        base.change_topology(|_| {});
+        base.evaluate();
+        base
+    }
+
+    /// [`Simulation::change_topology`] then [`Simulation::evaluate`], on a state whose kernel
+    /// configuration is the current one ([`Simulation::rebased`]): only the particles within
+    /// [`CHANGE_REACH`] neighbours of those `apply` changed (phase, group, stress, crack) are
+    /// recomputed — the same numbers as the whole model's, since nothing else reads a changed
+    /// value — and returned as flags. A birth (its interface's formation stress), a model
+    /// without supports (its rigid-mode removal sums over every particle) or a state not
+    /// rebased changes the whole model; then every flag is set.
+    pub fn change_topology_near(&mut self, apply: impl FnOnce(&mut Model)) -> Vec<bool> {
+        let n = self.model.particles.len();
+        let rebased = self.kernel_points == self.points && self.displacement.iter().all(|u| *u == [0.0; 2]);
+        if !rebased || self.remove_net_force {
+            self.change_topology(apply);
+            self.evaluate();
+            return vec![true; n];
+        }
+        let before = self.model.particles.clone();
+        apply(&mut self.model);
+        let (mut changed, born) = self.changes_from(&before);
+        if born {
+            // the formation stress of a birth's interface reaches further
+            self.changed_topology(&before);
+            self.evaluate();
+            return vec![true; n];
+        }
+        self.last_change = Some(changed.clone());
+        let p = &mut self.model.particles;
+        let new_stress = p.stress.clone();
+        for i in (0..n).filter(|&i| before.phase[i] != p.phase[i] || p.phase[i] == Phase::Void) {
+            p.stress[i] = before.stress[i];
+        }
+        for _ in 0..CHANGE_REACH {
+            changed = self.with_neighbours(&changed);
+        }
+        let around = self.with_neighbours(&changed);
+        let rows = Some((changed.as_slice(), around.as_slice()));
+        self.refresh_points();
+        self.pair_crack = self.cut_pairs(Some(&around));
+        for (c, _) in self.carried_force.iter_mut().zip(&changed).filter(|(_, r)| **r) {
+            *c = [0.0; 2];
+        }
+        self.topology_version += 1;
+        self.evaluate_rows(rows);
+        let p = &mut self.model.particles;
+        for i in (0..n).filter(|&i| changed[i]) {
+            self.carried_force[i] =
+                if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
+        }
+        p.stress = new_stress;
+        self.evaluate_rows(rows);
+        changed
+    }
+
+    /// The flagged particles and their neighbours (a ghost neighbour counts as its source).
+    fn with_neighbours(&self, flagged: &[bool]) -> Vec<bool> {
+        let n = flagged.len();
+        let ghosts = &self.model.ghosts;
+        let is_flagged = |j: usize| if j < n { flagged[j] } else { ghosts[j - n].source.is_some_and(|s| flagged[s]) };
+        (0..n)
+            .into_par_iter()
+            .map(|i| flagged[i] || self.neighbours.of(i).iter().any(|&j| is_flagged(j as usize)))
+            .collect()
     }
 
     /// Where a material was born beside another (`old_phase`, `old_stress`: before the change),
@@ -882,6 +1068,21 @@ impl Simulation {
             c[1] += e[1];
         }
         self.evaluate();
+    }
+
+    /// [`Simulation::add_carried_force`] for a force that is zero outside the flags `near` of
+    /// [`Simulation::change_topology_near`]: only their forces are evaluated.
+    pub fn add_carried_force_near(&mut self, extra: &[[f64; 2]], near: &[bool]) {
+        for ((c, e), _) in self.carried_force.iter_mut().zip(extra).zip(near).filter(|(_, r)| **r) {
+            c[0] += e[0];
+            c[1] += e[1];
+        }
+        if near.iter().all(|&r| r) {
+            self.evaluate();
+        } else {
+            let around = self.with_neighbours(near);
+            self.evaluate_rows(Some((near, &around)));
+        }
     }
 
     /// Particle positions of the kernel configuration (where kernels and corrections were
@@ -957,6 +1158,7 @@ impl Simulation {
             for i in (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid) {
                 p.velocity[i] = du[i];
                 p.position[i] = [p.position[i][0] + du[i][0], p.position[i][1] + du[i][1]];
+                self.displacement[i] = [self.displacement[i][0] + du[i][0], self.displacement[i][1] + du[i][1]];
             }
         }
         self.refresh_points();
@@ -964,7 +1166,7 @@ impl Simulation {
             self.rebuild_neighbours();
             self.compute_pair_kernel();
         }
-        self.compute_velocity_gradients();
+        self.compute_velocity_gradients(None);
         self.update_stress(None);
         self.model.particles.velocity.iter_mut().for_each(|v| *v = [0.0; 2]);
         // the carrier loads follow the new stresses at once (a time step lets them lag a step)
@@ -977,8 +1179,7 @@ impl Simulation {
     /// control's reference) restarts, forces are evaluated and the kinetic-energy bound of the
     /// blow-up check is set from the loads.
     pub fn start_stage(&mut self) {
-        self.refresh_points();
-        self.stage_points.clone_from(&self.points);
+        self.displacement.fill([0.0; 2]);
         self.continue_stage();
     }
 

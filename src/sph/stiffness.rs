@@ -98,6 +98,22 @@ impl Stiffness {
         if largest > 0.0 { worst / largest } else { 0.0 }
     }
 
+    /// This K with the rows flagged in `rows` taken from `replaced` (the rows of a patch,
+    /// [`crate::sph::Simulation::stiffness_rows`]).
+    pub fn with_rows(&self, replaced: &Stiffness, rows: &[bool]) -> Stiffness {
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        offsets.push(0);
+        let (mut columns, mut blocks) = (Vec::with_capacity(self.columns.len()), Vec::with_capacity(self.blocks.len()));
+        for (i, &new) in rows.iter().enumerate() {
+            let from = if new { replaced } else { self };
+            let range = from.offsets[i]..from.offsets[i + 1];
+            columns.extend_from_slice(&from.columns[range.clone()]);
+            blocks.extend_from_slice(&from.blocks[range]);
+            offsets.push(columns.len());
+        }
+        Stiffness { offsets, columns, blocks }
+    }
+
     /// Block (i, m), if stored.
     pub fn block(&self, i: usize, m: usize) -> Option<&Block> {
         let range = self.offsets[i]..self.offsets[i + 1];

@@ -59,17 +59,21 @@ pub fn directional_water(xi: [f64; 2], xj: [f64; 2], carrier: &Stress) -> Stress
 /// row, where Σ (L_i + L_j) ∇W_ij ≠ 0 still) take the neighbours' kernel-weighted mean load;
 /// `own` holds every particle's own carrier load, `pair_kernel` the (∇W, W) of each pair.
 /// `None` for a solid with no carrier within two rows: it balances its deficiency with its
-/// own stress ([`balancing_stress`]).
+/// own stress ([`balancing_stress`]), and for the particles outside `rows` (`None`: all).
 pub fn second_row(
     phase: &[Phase],
     neighbours: &NeighbourList,
     pair_kernel: &[([f64; 2], f64)],
     own: &[CarrierLoad],
+    rows: Option<&[bool]>,
 ) -> Vec<Option<Stress>> {
     let n = own.len();
     (0..n)
         .into_par_iter()
         .map(|i| {
+            if rows.is_some_and(|rows| !rows[i]) {
+                return None;
+            }
             let CarrierLoad { mean, weight } = own[i];
             if weight > 0.0 || phase[i] != Phase::Solid {
                 return Some(mean);
@@ -140,7 +144,7 @@ mod tests {
             })
             .collect();
         let phase: Vec<Phase> = lat.solid.iter().map(|&s| if s { Phase::Solid } else { Phase::Void }).collect();
-        let load = second_row(&phase, &lat.neighbours, &lat.pair_kernel, &own);
+        let load = second_row(&phase, &lat.neighbours, &lat.pair_kernel, &own, None);
         let l = lat.corrections();
         let mut edge_force = 0.0f64;
         for i in (0..lat.len()).filter(|&i| lat.solid[i]) {

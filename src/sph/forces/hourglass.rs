@@ -114,20 +114,22 @@ pub struct HourglassInput<'a> {
     pub pair_kernel: &'a [([f64; 2], f64)],
     /// Crack index + 1 crossed by every pair, 0 for none.
     pub pair_crack: &'a [u32],
-    /// Current positions (particles then ghosts).
-    pub points: &'a [[f64; 2]],
-    /// Positions when the stage began.
-    pub stage_points: &'a [[f64; 2]],
+    /// Displacement since the stage began (particles then ghosts), accumulated from the
+    /// increments, not differenced from positions.
+    pub stage_displacement: &'a [[f64; 2]],
     /// Positions of the kernel configuration.
     pub kernel_points: &'a [[f64; 2]],
     /// Corrected stage-displacement gradient of each particle.
     pub displacement_gradient: &'a [Mat2],
     /// Particles then ghosts as their neighbours see them (volumes).
     pub point_states: &'a [PointState],
+    /// The particles to compute (`None`: all); the others get zero terms.
+    pub rows: Option<&'a [bool]>,
 }
 
 /// Direct force and hourglass stress of every particle over its solid particle
-/// neighbours (zero for non-solids); empty when the control is off.
+/// neighbours (zero for non-solids and the particles outside `rows`); empty when the control
+/// is off.
 pub fn particle_terms(input: &HourglassInput) -> Vec<HourglassTerms> {
     let alpha = input.alpha;
     if alpha <= 0.0 {
@@ -135,15 +137,14 @@ pub fn particle_terms(input: &HourglassInput) -> Vec<HourglassTerms> {
     }
     let (phase, nl) = (input.phase, input.neighbours);
     let n = phase.len();
-    let (points, stage, kp, grad) =
-        (input.points, input.stage_points, input.kernel_points, input.displacement_gradient);
+    let (u, kp, grad) = (input.stage_displacement, input.kernel_points, input.displacement_gradient);
     (0..n)
         .into_par_iter()
         .map(|i| {
-            if phase[i] != Phase::Solid {
+            if phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
                 return ([0.0; 2], ZERO);
             }
-            let ui = [points[i][0] - stage[i][0], points[i][1] - stage[i][1]];
+            let ui = u[i];
             let vol_i = input.point_states[i].volume;
             let mut sums = HourglassSums::default();
             let start = nl.offsets[i];
@@ -154,8 +155,7 @@ pub fn particle_terms(input: &HourglassInput) -> Vec<HourglassTerms> {
                     continue;
                 }
                 let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
-                let uj = [points[j][0] - stage[j][0], points[j][1] - stage[j][1]];
-                let e = mismatch(&grad[i], &grad[j], r, ui, uj);
+                let e = mismatch(&grad[i], &grad[j], r, ui, u[j]);
                 let sm = input.shear_modulus;
                 let c = pair_coefficient(sm[i], sm[j], vol_i, input.point_states[j].volume, w, r);
                 sums.add(c, e, r);
@@ -172,7 +172,6 @@ mod tests {
 
     /// Hourglass terms of the lattice with stage displacement u and displacement gradient ∇u.
     fn terms(lat: &Lattice, u: &[[f64; 2]], grad: &[Mat2]) -> Vec<HourglassTerms> {
-        let points: Vec<[f64; 2]> = lat.points.iter().zip(u).map(|(x, u)| [x[0] + u[0], x[1] + u[1]]).collect();
         let phase = vec![Phase::Solid; lat.len()];
         let states = lat.point_states();
         particle_terms(&HourglassInput {
@@ -182,11 +181,11 @@ mod tests {
             neighbours: &lat.neighbours,
             pair_kernel: &lat.pair_kernel,
             pair_crack: &vec![0; lat.pair_kernel.len()],
-            points: &points,
-            stage_points: &lat.points,
+            stage_displacement: u,
             kernel_points: &lat.points,
             displacement_gradient: grad,
             point_states: &states,
+            rows: None,
         })
     }
 

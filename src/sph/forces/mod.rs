@@ -42,8 +42,9 @@ pub struct ForceInput<'a> {
     pub pair_crack: &'a [u32],
     /// Current positions (particles then ghosts).
     pub points: &'a [[f64; 2]],
-    /// Positions when the stage began.
-    pub stage_points: &'a [[f64; 2]],
+    /// Displacement since the stage began (particles then ghosts), accumulated from the
+    /// increments, not differenced from positions.
+    pub stage_displacement: &'a [[f64; 2]],
     /// Positions of the kernel configuration.
     pub kernel_points: &'a [[f64; 2]],
     /// Particles then ghosts as their neighbours see them.
@@ -64,10 +65,13 @@ pub struct ForceInput<'a> {
     pub w_dx: f64,
     /// Hourglass control α (off when ≤ 0).
     pub hourglass: f64,
+    /// The particles whose force to compute and the particles within one neighbour of them
+    /// (`None`: all); the others get zero.
+    pub rows: Option<(&'a [bool], &'a [bool])>,
 }
 
-/// Force (N/m) and acceleration of every particle (zero for non-solids), before the
-/// removal of rigid modes.
+/// Force (N/m) and acceleration of every particle (zero for non-solids and the particles
+/// outside `rows`), before the removal of rigid modes.
 pub fn compute(input: &ForceInput) -> Vec<([f64; 2], [f64; 2])> {
     let p = input.particles;
     let eps_as = input.artificial_stress;
@@ -87,17 +91,17 @@ pub fn compute(input: &ForceInput) -> Vec<([f64; 2], [f64; 2])> {
         neighbours: input.neighbours,
         pair_kernel: input.pair_kernel,
         pair_crack: input.pair_crack,
-        points: input.points,
-        stage_points: input.stage_points,
+        stage_displacement: input.stage_displacement,
         kernel_points: input.kernel_points,
         displacement_gradient: input.displacement_gradient,
         point_states: input.point_states,
+        rows: input.rows.map(|(_, around)| around),
     });
     let n = p.len();
     (0..n)
         .into_par_iter()
         .map(|i| {
-            if p.phase[i] != Phase::Solid {
+            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|(rows, _)| !rows[i]) {
                 return ([0.0; 2], [0.0; 2]);
             }
             let (mut direct, hi) = if hourglass.is_empty() { ([0.0; 2], ZERO) } else { hourglass[i] };
