@@ -15,9 +15,10 @@
 //! to equilibrium by the direct solve, on patches around the candidate or on the whole model
 //! (`fracture.release_radius`). On patches the copy is one of the state's rebased copy
 //! ([`trial_base`]), on which the failure recomputes only its neighbourhood
-//! ([`Simulation::change_topology_near`]), to the bit what a change of the whole copy gives. For the linear system the drop of the potential
-//! energy is then exactly ΔΠ = Σ U + ½ rᵀ Δu: the strain energy U = ½ σ:S:σ V the failed
-//! particles held and the work of the out-of-balance force r the failure leaves (the
+//! ([`Simulation::change_topology_near`]), to the bit what a change of the whole copy gives.
+//! For the linear system the drop of the potential energy is then exactly ΔΠ = Σ U + ½ rᵀ Δu:
+//! the strain energy U = ½ σ:S:σ V the failed particles held and the work of the
+//! out-of-balance force r the failure leaves (the
 //! released stress, the water on the new faces) over the displacement Δu = K'⁻¹ r to the new
 //! equilibrium. Between topology changes the state is affine in the water pressure, and so
 //! are r, Δu and σ; from the states at two pressures, G(q) = ΔΠ(q)/Δa is a quadratic in q
