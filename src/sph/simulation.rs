@@ -893,7 +893,9 @@ impl Simulation {
     pub fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
         let before = self.model.particles.clone();
         apply(&mut self.model);
-        self.changed_topology(&before);
+        let (changed, born) = self.changes_from(&before);
+        self.last_change = (!born).then_some(changed);
+        self.changed_topology(&before, None);
     }
 
     /// The particles whose phase, group, stress or crack differ from `before`, and whether
@@ -913,10 +915,11 @@ impl Simulation {
     }
 
     /// The rest of [`Simulation::change_topology`] after the change, from the particles
-    /// before it.
-    fn changed_topology(&mut self, before: &Particles) {
-        let (changed, born) = self.changes_from(before);
-        self.last_change = (!born).then_some(changed);
+    /// before it: on the whole model (new neighbours and kernels at the current positions), or
+    /// with `near` (inner, outer as [`Simulation::evaluate_rows`]) on a rebased state whose
+    /// kernels stay, only the cut pairs of the outer particles and the carried force of the
+    /// inner ones.
+    fn changed_topology(&mut self, before: &Particles, near: Option<(&[bool], &[bool])>) {
         let (old_phase, old_stress) = (&before.phase, &before.stress);
         let p = &mut self.model.particles;
         let new_stress = p.stress.clone();
@@ -926,14 +929,22 @@ impl Simulation {
             }
         }
         self.refresh_points();
-        self.rebuild_neighbours();
-        self.compute_pair_kernel();
-        self.displacement.fill([0.0; 2]);
-        self.carried_force.iter_mut().for_each(|c| *c = [0.0; 2]);
+        match near {
+            None => {
+                self.rebuild_neighbours();
+                self.compute_pair_kernel();
+                self.displacement.fill([0.0; 2]);
+            }
+            Some((_, around)) => self.pair_crack = self.cut_pairs(Some(around)),
+        }
+        let carried = |i: usize| near.is_none_or(|(inner, _)| inner[i]);
+        for (_, c) in self.carried_force.iter_mut().enumerate().filter(|(i, _)| carried(*i)) {
+            *c = [0.0; 2];
+        }
         self.topology_version += 1;
-        self.evaluate();
+        self.evaluate_rows(near);
         let p = &mut self.model.particles;
-        for i in 0..p.len() {
+        for i in (0..p.len()).filter(|&i| carried(i)) {
             self.carried_force[i] =
                 if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
         }
@@ -984,34 +995,18 @@ impl Simulation {
         let (mut changed, born) = self.changes_from(&before);
         if born {
             // the formation stress of a birth's interface reaches further
-            self.changed_topology(&before);
+            self.last_change = None;
+            self.changed_topology(&before, None);
             self.evaluate();
             return vec![true; n];
         }
         self.last_change = Some(changed.clone());
-        let p = &mut self.model.particles;
-        let new_stress = p.stress.clone();
-        for i in (0..n).filter(|&i| before.phase[i] != p.phase[i] || p.phase[i] == Phase::Void) {
-            p.stress[i] = before.stress[i];
-        }
         for _ in 0..CHANGE_REACH {
             changed = self.with_neighbours(&changed);
         }
         let around = self.with_neighbours(&changed);
         let rows = Some((changed.as_slice(), around.as_slice()));
-        self.refresh_points();
-        self.pair_crack = self.cut_pairs(Some(&around));
-        for (c, _) in self.carried_force.iter_mut().zip(&changed).filter(|(_, r)| **r) {
-            *c = [0.0; 2];
-        }
-        self.topology_version += 1;
-        self.evaluate_rows(rows);
-        let p = &mut self.model.particles;
-        for i in (0..n).filter(|&i| changed[i]) {
-            self.carried_force[i] =
-                if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
-        }
-        p.stress = new_stress;
+        self.changed_topology(&before, rows);
         self.evaluate_rows(rows);
         changed
     }
@@ -1061,17 +1056,8 @@ impl Simulation {
 
     /// Adds a constant force to every solid particle from now on (with the force carried since
     /// the last topology change) and evaluates: a trial failure's release made
-    /// self-equilibrated (`crate::protocol::energy`).
-    pub fn add_carried_force(&mut self, extra: &[[f64; 2]]) {
-        for (c, e) in self.carried_force.iter_mut().zip(extra) {
-            c[0] += e[0];
-            c[1] += e[1];
-        }
-        self.evaluate();
-    }
-
-    /// [`Simulation::add_carried_force`] for a force that is zero outside the flags `near` of
-    /// [`Simulation::change_topology_near`]: only their forces are evaluated.
+    /// self-equilibrated (`crate::protocol::energy`). The force is zero outside the flags
+    /// `near` of [`Simulation::change_topology_near`]: only their forces are evaluated.
     pub fn add_carried_force_near(&mut self, extra: &[[f64; 2]], near: &[bool]) {
         for ((c, e), _) in self.carried_force.iter_mut().zip(extra).zip(near).filter(|(_, r)| **r) {
             c[0] += e[0];
