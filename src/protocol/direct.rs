@@ -32,6 +32,7 @@ use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::Solve;
+use faer::perm::PermRef;
 use faer::sparse::linalg::LltError;
 use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
 use faer::sparse::linalg::solvers::Lu;
@@ -40,6 +41,7 @@ use faer::traits::ComplexField;
 use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
+use super::ordering::nested_dissection;
 use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stiffness::Stiffness;
 use crate::sph::{Simulation, SolverError};
@@ -125,7 +127,7 @@ pub struct DirectReport {
     pub solve_s: f64,
 }
 
-/// A sparse Cholesky factor LLᵀ (`faer`, AMD ordering, supernodal) with the parallelism of
+/// A sparse Cholesky factor LLᵀ (`faer`, supernodal) with the parallelism of
 /// each step fixed: the factorisation on two threads (its sums split by that degree, whatever
 /// `solver.threads` is), every solve on one — a single right-hand side through the supernodes'
 /// small products gains nothing from a second thread and waking it cost more (measured on the
@@ -170,11 +172,26 @@ fn numeric_llt<T: ComplexField + Copy>(
 
 impl Cholesky {
     /// The factor of the symmetric matrix whose lower triangle is `lower`, in single precision
-    /// where `single` and that succeeds.
-    fn new(lower: SparseColMatRef<'_, usize, f64>, single: bool) -> Result<Cholesky, LltError> {
-        let symbolic =
-            factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
-                .map_err(LltError::Generic)?;
+    /// where `single` and that succeeds, in the elimination order `order` (the k-th unknown
+    /// eliminated is `order[k]`; None: approximate minimum degree).
+    fn new(
+        lower: SparseColMatRef<'_, usize, f64>,
+        single: bool,
+        order: Option<&[usize]>,
+    ) -> Result<Cholesky, LltError> {
+        let inverse: Option<Vec<usize>> = order.map(|order| {
+            let mut inverse = vec![0; order.len()];
+            order.iter().enumerate().for_each(|(k, &i)| inverse[i] = k);
+            inverse
+        });
+        let ordering = match (order, &inverse) {
+            (Some(order), Some(inverse)) => {
+                SymmetricOrdering::Custom(PermRef::new_checked(order, inverse, order.len()))
+            }
+            _ => SymmetricOrdering::Amd,
+        };
+        let symbolic = factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, ordering, Default::default())
+            .map_err(LltError::Generic)?;
         let rounded = |pattern: SymbolicSparseColMat<usize>| {
             let matrix = SparseColMat::new(pattern, lower.val().iter().map(|&v| v as f32).collect());
             numeric_llt(&symbolic, matrix.as_ref(), 0.0f32)
@@ -502,14 +519,29 @@ impl Factorised {
         // where the compact part is not positive definite (the crack block's), the symmetric
         // energy Hessian (K without the unsymmetric terms) of the full stencil
         let factored = if exact {
-            Self::cholesky(stiffness, unknown, unknowns, true, false).map(|llt| (llt, "cholesky"))
+            Self::cholesky(stiffness, &sim.model.particles.reference, unknown, unknowns, true, false)
+                .map(|llt| (llt, "cholesky"))
         } else {
-            Self::cholesky(&sim.preconditioner_stiffness(true), unknown, unknowns, false, true)
-                .map(|llt| (llt, PRECONDITIONED))
-                .or_else(|_| {
-                    Self::cholesky(&sim.preconditioner_stiffness(false), unknown, unknowns, true, true)
-                        .map(|llt| (llt, SYMMETRIC_PART))
-                })
+            Self::cholesky(
+                &sim.preconditioner_stiffness(true),
+                &sim.model.particles.reference,
+                unknown,
+                unknowns,
+                false,
+                true,
+            )
+            .map(|llt| (llt, PRECONDITIONED))
+            .or_else(|_| {
+                Self::cholesky(
+                    &sim.preconditioner_stiffness(false),
+                    &sim.model.particles.reference,
+                    unknown,
+                    unknowns,
+                    true,
+                    true,
+                )
+                .map(|llt| (llt, SYMMETRIC_PART))
+            })
         };
         Ok(match factored {
             Ok((llt, label)) => (Factor::Cholesky(llt), label),
@@ -625,9 +657,11 @@ impl Factorised {
     }
 
     /// Cholesky factor of the lower triangle of `stiffness` (`symmetric`) or of its symmetric
-    /// part on its pattern, in single precision where `single` (a preconditioner's).
+    /// part on its pattern, in single precision where `single` (a preconditioner's), in the
+    /// nested-dissection order of the particles at `position` ([`nested_dissection`]).
     fn cholesky(
         stiffness: &Stiffness,
+        position: &[[f64; 2]],
         unknown: &[[usize; 2]],
         unknowns: usize,
         symmetric: bool,
@@ -637,8 +671,15 @@ impl Factorised {
             if symmetric { v } else { 0.5 * (v + stiffness.block(m, i).map_or(0.0, |t| t[c][a])) }
         };
         let (col_ptr, row_idx, values) = Self::columns(stiffness, unknown, |row, col| row >= col, value);
+        let mut point = vec![[0.0; 2]; unknowns];
+        for (i, idx) in unknown.iter().enumerate() {
+            for &k in idx.iter().filter(|&&k| k != usize::MAX) {
+                point[k] = position[i];
+            }
+        }
+        let order = nested_dissection(&col_ptr, &row_idx, &point);
         let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, col_ptr, None, row_idx);
-        Cholesky::new(SparseColMat::new(symbolic, values).as_ref(), single)
+        Cholesky::new(SparseColMat::new(symbolic, values).as_ref(), single, Some(&order))
     }
 
     /// Whether this factorisation belongs to the current topology of `sim`.
@@ -967,7 +1008,7 @@ mod tests {
         let n = 40;
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() + 0.1).collect();
         let solve = |single: bool| {
-            let factor = Cholesky::new(lower(n, laplacian).as_ref(), single).expect("positive definite");
+            let factor = Cholesky::new(lower(n, laplacian).as_ref(), single, None).expect("positive definite");
             assert_eq!(matches!(factor.values, FactorValues::Single(_)), single);
             let mut x = Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
             factor.solve_in_place(x.as_mut());
@@ -983,7 +1024,7 @@ mod tests {
     fn a_matrix_singular_in_single_precision_is_factorised_in_double() {
         // [[1, 1 − 1e-9], [1 − 1e-9, 1]] is positive definite; rounded to f32 it is singular
         let close = |i: usize, j: usize| if i == j { 1.0 } else { 1.0 - 1e-9 };
-        let factor = Cholesky::new(lower(2, close).as_ref(), true).expect("positive definite in f64");
+        let factor = Cholesky::new(lower(2, close).as_ref(), true, None).expect("positive definite in f64");
         assert!(matches!(factor.values, FactorValues::Double(_)));
     }
 }

@@ -26,15 +26,17 @@
 
 use std::borrow::Cow;
 
-use faer::Mat;
-use faer::linalg::solvers::Solve as _;
-use faer::sparse::linalg::solvers::Lu;
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
+use faer::linalg::lu::partial_pivoting::solve::{solve_in_place_scratch, solve_in_place_with_conj};
+use faer::perm::PermRef;
+use faer::{Conj, Mat, Par};
 use rayon::prelude::*;
 
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
 use super::pressurization::{Criterion, Failing, apply_failures, apply_failures_near, with_debris};
 use crate::sph::particles::{FailureMode, Phase};
+use crate::sph::stiffness::Stiffness;
 use crate::sph::stress::Stress;
 use crate::sph::{Simulation, SolverError};
 
@@ -161,72 +163,117 @@ enum Solver {
     Patches { radius: f64, factors: Option<Box<[Patch; 2]>> },
 }
 
-/// The linear stiffness of a patch around a candidate, its outside held fixed.
+/// The linear stiffness of a patch around a candidate, its outside held fixed, as a dense
+/// LU with partial pivoting: a patch couples each of its ~10³ unknowns to a fifth of the
+/// others, where a sparse LU spends most of its time ordering (measured on the base
+/// condition's patches of 10 and 20 spacings, 480 and 1 110 unknowns: sparse 7 and 36 ms,
+/// dense less than half).
 struct Patch {
     unknown: Vec<[usize; 2]>,
-    unknowns: usize,
-    lu: Lu<usize, f64>,
+    /// L (unit lower) and U of P K' = L U, in one matrix.
+    lu: Mat<f64>,
+    row_perm: Vec<usize>,
+    row_perm_inverse: Vec<usize>,
 }
 
 impl Patch {
-    /// K' of the trial `sim` on the solids within `radius` + ½ spacings of particle c (no
-    /// lattice particle on the circle, so mirror-image patches are mirror images),
-    /// LU-factorised; None where that is every solid (nothing would hold it).
-    fn new(sim: &Simulation, c: usize, radius: f64) -> Result<Option<Patch>, SolverError> {
+    /// K' of the trial `sim` on the solids within R/2 and R (`radius`) + ½ spacings of particle
+    /// c (no lattice particle on the circle, so mirror-image patches are mirror images), from
+    /// one evaluation of the outer patch's rows, LU-factorised; None where the outer is every
+    /// solid (nothing would hold it).
+    fn pair(sim: &Simulation, c: usize, radius: f64) -> Result<Option<[Patch; 2]>, SolverError> {
         let p = &sim.model.particles;
-        let (centre, reach) = (p.reference[c], (radius + 0.5) * sim.model.spacing(c));
-        let rows: Vec<bool> = (0..p.len())
-            .map(|i| {
-                let x = p.reference[i];
-                p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
-            })
-            .collect();
-        if (0..p.len()).all(|i| rows[i] || p.phase[i] != Phase::Solid) {
+        let centre = p.reference[c];
+        let within = |r: f64| -> Vec<bool> {
+            let reach = (r + 0.5) * sim.model.spacing(c);
+            (0..p.len())
+                .map(|i| {
+                    let x = p.reference[i];
+                    p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
+                })
+                .collect()
+        };
+        let outer = within(radius);
+        if (0..p.len()).all(|i| outer[i] || p.phase[i] != Phase::Solid) {
             return Ok(None);
         }
-        let stiffness = sim.stiffness_rows(&rows);
-        let mut unknown = vec![[usize::MAX; 2]; p.len()];
+        let stiffness = sim.stiffness_rows(&outer);
+        let factor = |rows: &[bool], r: f64| Patch::new(&stiffness, rows, c, r, centre);
+        Ok(Some([factor(&within(0.5 * radius), 0.5 * radius)?, factor(&outer, radius)?]))
+    }
+
+    /// The LU of `stiffness` on the particles `rows` (the patch of `radius` spacings about
+    /// particle c at `centre`).
+    fn new(
+        stiffness: &Stiffness,
+        rows: &[bool],
+        c: usize,
+        radius: f64,
+        centre: [f64; 2],
+    ) -> Result<Patch, SolverError> {
+        let mut unknown = vec![[usize::MAX; 2]; rows.len()];
         let mut unknowns = 0;
-        for i in (0..p.len()).filter(|&i| rows[i]) {
+        for i in (0..rows.len()).filter(|&i| rows[i]) {
             unknown[i] = [unknowns, unknowns + 1];
             unknowns += 2;
         }
-        // the block rows of K as the columns of Kᵀ, solved transposed (as the model's LU)
-        let (mut col_ptr, mut row_idx, mut values) = (vec![0usize], Vec::new(), Vec::new());
-        for i in (0..p.len()).filter(|&i| rows[i]) {
-            for a in 0..2 {
-                for (m, block) in stiffness.row(i).filter(|(m, _)| rows[*m]) {
-                    for (k, &row) in unknown[m].iter().enumerate() {
-                        row_idx.push(row);
-                        values.push(block[a][k]);
+        let mut lu = Mat::<f64>::zeros(unknowns, unknowns);
+        for i in (0..rows.len()).filter(|&i| rows[i]) {
+            for (m, block) in stiffness.row(i).filter(|(m, _)| rows[*m]) {
+                for (a, &row) in unknown[i].iter().enumerate() {
+                    for (k, &col) in unknown[m].iter().enumerate() {
+                        lu[(row, col)] += block[a][k];
                     }
                 }
-                col_ptr.push(row_idx.len());
             }
         }
-        let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, col_ptr, None, row_idx);
-        let lu = SparseColMat::new(symbolic, values).sp_lu().map_err(|e| SolverError::Singular {
-            stage: format!("trial failure of particle {c}"),
-            what: format!(
-                "the stiffness of the patch of {radius} spacings around it is singular ({e:?}): a loose piece inside it"
-            ),
-            particles: vec![c],
-            count: 1,
-            centroid: centre,
-        })?;
-        Ok(Some(Patch { unknown, unknowns, lu }))
+        let (mut row_perm, mut row_perm_inverse) = (vec![0usize; unknowns], vec![0usize; unknowns]);
+        let scratch = lu_in_place_scratch::<usize, f64>(unknowns, unknowns, Par::Seq, Default::default());
+        lu_in_place(
+            lu.as_mut(),
+            &mut row_perm,
+            &mut row_perm_inverse,
+            Par::Seq,
+            MemStack::new(&mut MemBuffer::new(scratch)),
+            Default::default(),
+        );
+        let largest = (0..unknowns).map(|k| lu[(k, k)].abs()).fold(0.0, f64::max);
+        let zero_pivot = |k: usize| lu[(k, k)].is_nan() || lu[(k, k)].abs() <= f64::EPSILON * largest;
+        if !largest.is_finite() || (0..unknowns).any(zero_pivot) {
+            return Err(SolverError::Singular {
+                stage: format!("trial failure of particle {c}"),
+                what: format!(
+                    "the stiffness of the patch of {radius} spacings around it is singular (a zero pivot): a loose piece inside it"
+                ),
+                particles: vec![c],
+                count: 1,
+                centroid: centre,
+            });
+        }
+        Ok(Patch { unknown, lu, row_perm, row_perm_inverse })
     }
 
     /// Δu = K'⁻¹ r on the patch, zero outside.
     fn solve(&self, release: &[[f64; 2]]) -> Vec<[f64; 2]> {
-        let mut rhs = Mat::<f64>::zeros(self.unknowns, 1);
+        let unknowns = self.lu.nrows();
+        let mut rhs = Mat::<f64>::zeros(unknowns, 1);
         for (idx, r) in self.unknown.iter().zip(release) {
             if idx[0] != usize::MAX {
                 rhs[(idx[0], 0)] = r[0];
                 rhs[(idx[1], 0)] = r[1];
             }
         }
-        self.lu.solve_transpose_in_place(rhs.as_mut());
+        let perm = PermRef::new_checked(&self.row_perm, &self.row_perm_inverse, unknowns);
+        let scratch = solve_in_place_scratch::<usize, f64>(unknowns, 1, Par::Seq);
+        solve_in_place_with_conj(
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            Conj::No,
+            rhs.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut MemBuffer::new(scratch)),
+        );
         self.unknown.iter().map(|idx| idx.map(|k| if k == usize::MAX { 0.0 } else { rhs[(k, 0)] })).collect()
     }
 }
@@ -244,14 +291,12 @@ impl Solver {
         match self {
             Solver::Patches { radius, factors } => {
                 if factors.is_none() {
-                    let (Some(inner), Some(outer)) =
-                        (Patch::new(&trial.sim, c, 0.5 * *radius)?, Patch::new(&trial.sim, c, *radius)?)
-                    else {
+                    let Some(pair) = Patch::pair(&trial.sim, c, *radius)? else {
                         // a model smaller than the patch: solved whole
                         *self = Solver::Model(None);
                         return self.displacement(trial, c);
                     };
-                    *factors = Some(Box::new([inner, outer]));
+                    *factors = Some(Box::new(pair));
                 }
                 let [inner, outer] = &**factors.as_ref().expect("factorised above");
                 let (near, far) = (inner.solve(&trial.release), outer.solve(&trial.release));

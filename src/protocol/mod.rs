@@ -7,6 +7,7 @@
 pub mod direct;
 pub mod energy;
 pub mod observer;
+pub mod ordering;
 pub mod pressurization;
 pub mod relaxation;
 pub mod water;
