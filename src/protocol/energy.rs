@@ -165,9 +165,8 @@ enum Solver {
 
 /// The linear stiffness of a patch around a candidate, its outside held fixed, as a dense
 /// LU with partial pivoting: a patch couples each of its ~10³ unknowns to a fifth of the
-/// others, where a sparse LU spends most of its time ordering (measured on the base
-/// condition's patches of 10 and 20 spacings, 480 and 1 110 unknowns: sparse 7 and 36 ms,
-/// dense less than half).
+/// others, where a sparse LU spends most of its time ordering the columns (measured on the
+/// base condition's patches of 10 and 20 spacings, 480 and 1 110 unknowns: 7 and 36 ms).
 struct Patch {
     unknown: Vec<[usize; 2]>,
     /// L (unit lower) and U of P K' = L U, in one matrix.
