@@ -518,29 +518,14 @@ impl Factorised {
         let exact = asymmetry <= SYMMETRY_TOLERANCE && sim.model.scene.solver.hourglass <= 0.0;
         // where the compact part is not positive definite (the crack block's), the symmetric
         // energy Hessian (K without the unsymmetric terms) of the full stencil
+        let cholesky = |k: &Stiffness, symmetric: bool, single: bool| {
+            Self::cholesky(k, &sim.model.particles.reference, unknown, unknowns, symmetric, single)
+        };
         let factored = if exact {
-            Self::cholesky(stiffness, &sim.model.particles.reference, unknown, unknowns, true, false)
-                .map(|llt| (llt, "cholesky"))
+            cholesky(stiffness, true, false).map(|llt| (llt, "cholesky"))
         } else {
-            Self::cholesky(
-                &sim.preconditioner_stiffness(true),
-                &sim.model.particles.reference,
-                unknown,
-                unknowns,
-                false,
-                true,
-            )
-            .map(|llt| (llt, PRECONDITIONED))
-            .or_else(|_| {
-                Self::cholesky(
-                    &sim.preconditioner_stiffness(false),
-                    &sim.model.particles.reference,
-                    unknown,
-                    unknowns,
-                    true,
-                    true,
-                )
-                .map(|llt| (llt, SYMMETRIC_PART))
+            cholesky(&sim.preconditioner_stiffness(true), false, true).map(|llt| (llt, PRECONDITIONED)).or_else(|_| {
+                cholesky(&sim.preconditioner_stiffness(false), true, true).map(|llt| (llt, SYMMETRIC_PART))
             })
         };
         Ok(match factored {
