@@ -34,12 +34,17 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::Solve;
 use faer::perm::PermRef;
 use faer::sparse::linalg::LltError;
-use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
+use faer::sparse::linalg::cholesky::{
+    LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky,
+};
 use faer::sparse::linalg::solvers::Lu;
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
 use faer::traits::ComplexField;
 use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
+
+use super::subtrees::SubtreeSplit;
 
 use super::ordering::nested_dissection;
 use crate::sph::particles::{FailureMode, Phase};
@@ -135,6 +140,8 @@ pub struct DirectReport {
 #[derive(Debug, Clone)]
 struct Cholesky {
     symbolic: Arc<SymbolicCholesky<usize>>,
+    /// The subtrees whose back-substitutions run at once (a supernodal factor).
+    split: Option<Arc<SubtreeSplit>>,
     values: FactorValues,
 }
 
@@ -148,7 +155,7 @@ enum FactorValues {
 }
 
 /// The numeric LLᵀ of `lower` on `symbolic`.
-fn numeric_llt<T: ComplexField + Copy>(
+pub(super) fn numeric_llt<T: ComplexField + Copy>(
     symbolic: &SymbolicCholesky<usize>,
     lower: SparseColMatRef<'_, usize, T>,
     zero: T,
@@ -201,16 +208,20 @@ impl Cholesky {
             Some(Ok(values)) => FactorValues::Single(values),
             _ => FactorValues::Double(numeric_llt(&symbolic, lower, 0.0f64)?),
         };
-        Ok(Cholesky { symbolic: Arc::new(symbolic), values })
+        let split = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(supernodal) => Some(Arc::new(SubtreeSplit::new(supernodal))),
+            SymbolicCholeskyRaw::Simplicial(_) => None,
+        };
+        Ok(Cholesky { symbolic: Arc::new(symbolic), split, values })
     }
 
     /// rhs ← (LLᵀ)⁻¹ rhs.
     fn solve_in_place(&self, mut rhs: MatMut<'_, f64>) {
         match &self.values {
-            FactorValues::Double(values) => back_substitute(&self.symbolic, values, rhs),
+            FactorValues::Double(values) => self.back_substitute(values, rhs),
             FactorValues::Single(values) => {
                 let mut single = Mat::<f32>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(i, j)] as f32);
-                back_substitute(&self.symbolic, values, single.as_mut());
+                self.back_substitute(values, single.as_mut());
                 for j in 0..rhs.ncols() {
                     for i in 0..rhs.nrows() {
                         rhs[(i, j)] = single[(i, j)] as f64;
@@ -219,12 +230,37 @@ impl Cholesky {
             }
         }
     }
-}
 
-/// rhs ← (LLᵀ)⁻¹ rhs with the factor `values` on `symbolic`, on one thread.
-fn back_substitute<T: ComplexField>(symbolic: &SymbolicCholesky<usize>, values: &[T], rhs: MatMut<'_, T>) {
-    let mut memory = MemBuffer::new(symbolic.solve_in_place_scratch::<T>(rhs.ncols(), Par::Seq));
-    LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut memory));
+    /// rhs ← (LLᵀ)⁻¹ rhs with the factor `values`: a supernodal factor's subtrees at once
+    /// ([`SubtreeSplit::solve`]), a simplicial one on one thread.
+    fn back_substitute<T>(&self, values: &[T], mut rhs: MatMut<'_, T>)
+    where
+        T: ComplexField + Copy + Default + From<f32> + std::ops::AddAssign + Send + Sync,
+    {
+        let (SymbolicCholeskyRaw::Supernodal(supernodal), Some(split)) = (self.symbolic.raw(), &self.split) else {
+            let mut memory = MemBuffer::new(self.symbolic.solve_in_place_scratch::<T>(rhs.ncols(), Par::Seq));
+            LltRef::new(&self.symbolic, values).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                MemStack::new(&mut memory),
+            );
+            return;
+        };
+        let factor = SupernodalLltRef::new(supernodal, values);
+        let Some(perm) = self.symbolic.perm() else {
+            split.solve(factor, rhs);
+            return;
+        };
+        let (forward, inverse) = perm.arrays();
+        let mut x = Mat::<T>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(forward[i], j)]);
+        split.solve(factor, x.as_mut());
+        for j in 0..rhs.ncols() {
+            for (i, &at) in inverse.iter().enumerate() {
+                rhs[(i, j)] = x[(at, j)];
+            }
+        }
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -10,6 +10,7 @@ pub mod observer;
 pub mod ordering;
 pub mod pressurization;
 pub mod relaxation;
+pub mod subtrees;
 pub mod water;
 
 pub use observer::{Observer, Silent, StageSummary, StepReport};

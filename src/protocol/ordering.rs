@@ -113,11 +113,11 @@ fn dissect(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// The lower pattern of the 5-point Laplacian on an n × n grid, with the grid's points.
-    fn grid(n: usize) -> (Vec<usize>, Vec<usize>, Vec<[f64; 2]>) {
+    pub(in crate::protocol) fn grid(n: usize) -> (Vec<usize>, Vec<usize>, Vec<[f64; 2]>) {
         let (mut col_ptr, mut row_idx) = (vec![0], Vec::new());
         for j in 0..n * n {
             row_idx.push(j);
