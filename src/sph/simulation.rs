@@ -17,6 +17,8 @@
 //!    artificial viscosity and stress. For equal densities this is eq. (1); unlike it,
 //!    it is exact for a uniform stress across an interface of two densities.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use super::boundary::GhostState;
@@ -73,7 +75,8 @@ const SOFT_STRAIN: f64 = 0.1;
 pub struct Simulation {
     /// The model, with the current particle state.
     pub model: Model,
-    neighbours: NeighbourList,
+    /// Shared with the trial copies (`crate::protocol::energy`), which never change it.
+    neighbours: Arc<NeighbourList>,
     /// What cuts each pair: 0 nothing, crack index + 1, or cracks + 1 + k for a failed particle
     /// k whose crack it crosses (with `fracture.opaque_failures`); a cut pair is a stress carrier.
     pair_crack: Vec<u32>,
@@ -83,8 +86,9 @@ pub struct Simulation {
     ghost_states: Vec<GhostState>,
     /// State of particles then ghosts as their neighbours see it.
     point_states: Vec<PointState>,
-    /// Kernel gradient ∇_i W_ij and value W_ij of every neighbour pair (CSR order).
-    pair_kernel: Vec<([f64; 2], f64)>,
+    /// Kernel gradient ∇_i W_ij and value W_ij of every neighbour pair (CSR order); shared
+    /// with the trial copies, which never change it.
+    pair_kernel: Arc<Vec<([f64; 2], f64)>>,
     /// Positions at which `pair_kernel` was evaluated (the kernel configuration).
     kernel_points: Vec<[f64; 2]>,
     /// Corrected velocity gradient of each particle at the last step.
@@ -190,13 +194,13 @@ impl Simulation {
         let skin = 0.2 * model.lattice.dx;
         let n = model.particles.len();
         let mut sim = Simulation {
-            neighbours: NeighbourList { offsets: vec![0], indices: vec![] },
+            neighbours: Arc::new(NeighbourList { offsets: vec![0], indices: vec![] }),
             pair_crack: vec![],
             rebuild: RebuildPolicy::new(skin),
             points: Vec::new(),
             ghost_states: Vec::new(),
             point_states: Vec::new(),
-            pair_kernel: Vec::new(),
+            pair_kernel: Arc::default(),
             kernel_points: Vec::new(),
             velocity_gradient: vec![ZERO; n],
             displacement_gradient: vec![ZERO; n],
@@ -295,7 +299,7 @@ impl Simulation {
 
     /// Kernel gradients and values of all pairs at the current positions.
     fn compute_pair_kernel(&mut self) {
-        let mut cache = std::mem::take(&mut self.pair_kernel);
+        let mut cache = Arc::try_unwrap(std::mem::take(&mut self.pair_kernel)).unwrap_or_default();
         let smoothing = point_smoothing(&self.model);
         let kernel = self.model.kernel;
         // a pair within round-off of the support radius is outside it: at κ = 1, 1.5 or 2 lattice
@@ -318,13 +322,13 @@ impl Simulation {
                 if distance >= edge * h { ([0.0; 2], 0.0) } else { (kernel.gradient(r, h), kernel.value(distance, h)) }
             })
         }));
-        self.pair_kernel = cache;
+        self.pair_kernel = Arc::new(cache);
     }
 
     fn rebuild_neighbours(&mut self) {
         let radius = self.support_radius() + self.rebuild.skin();
         let n = self.model.particles.len();
-        self.neighbours = cell_list(&self.points, n, radius);
+        self.neighbours = Arc::new(cell_list(&self.points, n, radius));
         if self.graded() {
             // keep the pairs within the support of their mean smoothing length (and the skin)
             let smoothing = point_smoothing(&self.model);
@@ -348,7 +352,7 @@ impl Simulation {
                 indices.extend(row);
                 offsets.push(indices.len());
             }
-            self.neighbours = NeighbourList { offsets, indices };
+            self.neighbours = Arc::new(NeighbourList { offsets, indices });
         }
         self.pair_crack = self.cut_pairs(None);
         self.rebuild.mark_built(&self.points);
@@ -377,34 +381,33 @@ impl Simulation {
             return vec![0; nl.indices.len()];
         }
         let segments = &segments;
-        (0..n)
-            .into_par_iter()
-            .flat_map_iter(|i| {
-                let kept = rows.is_some_and(|rows| !rows[i]);
-                let blockers: Vec<usize> = if kept {
-                    Vec::new()
-                } else {
-                    nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect()
-                };
-                let start = nl.offsets[i];
-                nl.of(i).iter().enumerate().map(move |(pair, &j)| {
-                    if kept {
-                        return self.pair_crack[start + pair];
-                    }
-                    let (xi, xj) = (points[i], points[j as usize]);
-                    if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
-                        return k as u32 + 1;
-                    }
-                    blockers
-                        .iter()
-                        .find(|&&k| {
-                            let (a, b) = segments[k].expect("a blocker has a crack");
-                            k != j as usize && k != i && segments_cross(xi, xj, a, b)
-                        })
-                        .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
-                })
+        let row = |i: usize| {
+            let blockers: Vec<usize> =
+                nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect();
+            nl.of(i).iter().map(move |&j| {
+                let (xi, xj) = (points[i], points[j as usize]);
+                if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
+                    return k as u32 + 1;
+                }
+                blockers
+                    .iter()
+                    .find(|&&k| {
+                        let (a, b) = segments[k].expect("a blocker has a crack");
+                        k != j as usize && k != i && segments_cross(xi, xj, a, b)
+                    })
+                    .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
             })
-            .collect()
+        };
+        let Some(rows) = rows else {
+            return (0..n).into_par_iter().flat_map_iter(row).collect();
+        };
+        let recut: Vec<(usize, Vec<u32>)> =
+            (0..n).into_par_iter().filter(|&i| rows[i]).map(|i| (i, row(i).collect())).collect();
+        let mut cut = self.pair_crack.clone();
+        for (i, values) in recut {
+            cut[nl.offsets[i]..nl.offsets[i + 1]].copy_from_slice(&values);
+        }
+        cut
     }
 
     /// Velocity gradients, correction matrices and carrier loads of all solid particles
