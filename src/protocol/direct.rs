@@ -44,9 +44,8 @@ use faer::traits::ComplexField;
 use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
-use super::subtrees::SubtreeSplit;
-
 use super::ordering::nested_dissection;
+use super::subtrees::SubtreeSplit;
 use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stiffness::Stiffness;
 use crate::sph::{Simulation, SolverError};
@@ -235,7 +234,7 @@ impl Cholesky {
     /// ([`SubtreeSplit::solve`]), a simplicial one on one thread.
     fn back_substitute<T>(&self, values: &[T], mut rhs: MatMut<'_, T>)
     where
-        T: ComplexField + Copy + Default + From<f32> + std::ops::AddAssign + Send + Sync,
+        T: ComplexField + Copy + From<f32> + std::ops::AddAssign + Send + Sync,
     {
         let (SymbolicCholeskyRaw::Supernodal(supernodal), Some(split)) = (self.symbolic.raw(), &self.split) else {
             let mut memory = MemBuffer::new(self.symbolic.solve_in_place_scratch::<T>(rhs.ncols(), Par::Seq));

@@ -16,8 +16,7 @@ use std::ops::Range;
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
-use faer::prelude::Reborrow;
-use faer::prelude::ReborrowMut;
+use faer::prelude::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::supernodal::{SupernodalLltRef, SymbolicSupernodalCholesky};
 use faer::traits::ComplexField;
 use faer::{Accum, Mat, MatMut, Par};
@@ -121,7 +120,7 @@ impl SubtreeSplit {
     /// x ← (LLᵀ)⁻¹ x, x in the factor's (permuted) numbering.
     pub fn solve<T>(&self, factor: SupernodalLltRef<'_, usize, T>, mut x: MatMut<'_, T>)
     where
-        T: ComplexField + Copy + Default + From<f32> + std::ops::AddAssign + Send + Sync,
+        T: ComplexField + Copy + From<f32> + std::ops::AddAssign + Send + Sync,
     {
         let (n, k) = (x.nrows(), x.ncols());
         let forward: Vec<Mat<T>> = self
@@ -129,7 +128,7 @@ impl SubtreeSplit {
             .par_iter()
             .zip(&self.group_rows)
             .map(|(members, rows)| {
-                let mut own = Mat::<T>::from_fn(n, k, |_, _| T::default());
+                let mut own = Mat::<T>::zeros(n, k);
                 copy_rows(x.rb(), own.as_mut(), rows);
                 forward_solve(factor, members, own.as_mut());
                 own
