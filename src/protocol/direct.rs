@@ -18,6 +18,8 @@
 //! A preconditioner's factor is kept in single precision (GMRES on K in double does the rest:
 //! the same iterations, the back-substitution — which streams the factor — in ~60 % of the
 //! time) and each linear solve stops at the residual the Newton target needs ([`FORCING`]).
+//! The back-substitution runs on the elimination tree's subtrees at once
+//! ([`super::subtrees`]).
 //!
 //! Rigid modes that no support holds (a model without rollers or fixed edges, cases.md's
 //! crack block) are pinned: one particle near the centre holds the translations and one far
