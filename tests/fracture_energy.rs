@@ -189,6 +189,28 @@ fn lining_initiation_stays_with_the_strength_criterion() {
     assert_eq!(b.criterion, "strength");
 }
 
+/// The 30 m lined tunnel (homogeneous lining) after its first three failures (water in the
+/// crack, cut pairs, the fitted layers' interface maps), with the water pressure of the last.
+fn after_three_failures() -> (Simulation, f64) {
+    let mut o = common::HOMOGENEOUS_LINING_30M.to_vec();
+    o.retain(|s| !s.starts_with("fracture.max_failed"));
+    o.push("fracture.max_failed=3");
+    let (sim, r) = run("lined-tunnel-fracture", &o);
+    assert!(r.failures.len() >= 3, "{}", r.stopped_by);
+    (sim, r.failures.last().unwrap().pressure)
+}
+
+/// Fails particle c in tension with water at `pressure` in it (a wet crack).
+fn fail_wet(c: usize, pressure: f64) -> impl Fn(&mut Model) {
+    move |m: &mut Model| {
+        let p = &mut m.particles;
+        p.crack_normal[c] = crack_normal(&p.stress[c]);
+        p.failure[c] = FailureMode::Tensile;
+        p.group[c] = Group::Water;
+        p.make_void(c, Stress::pressure(pressure));
+    }
+}
+
 /// A trial failure changes its neighbourhood only (`Simulation::change_topology_near` on the
 /// state's rebased copy, the energy trials' topology change) and gives the numbers of the
 /// change of the whole model: on the 30 m lined tunnel after its first failures (water in
@@ -199,29 +221,18 @@ fn lining_initiation_stays_with_the_strength_criterion() {
 /// recomputing about 1 % of the particles.
 #[test]
 fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
-    let mut o = common::HOMOGENEOUS_LINING_30M.to_vec();
-    o.retain(|s| !s.starts_with("fracture.max_failed"));
-    o.push("fracture.max_failed=3");
-    let (sim, r) = run("lined-tunnel-fracture", &o);
-    assert!(r.failures.len() >= 3, "{}", r.stopped_by);
-    let pressure = r.failures.last().unwrap().pressure;
+    let (sim, pressure) = after_three_failures();
     let base = sim.rebased();
     let stiffness_before = base.stiffness();
     let front: Vec<usize> = (0..sim.model.particles.len()).filter(|&i| energy::front(&sim)[i]).collect();
     assert!(!front.is_empty());
     for &c in front.iter().step_by(front.len().div_ceil(6)) {
-        let fail = |m: &mut Model| {
-            let p = &mut m.particles;
-            p.crack_normal[c] = crack_normal(&p.stress[c]);
-            p.failure[c] = FailureMode::Tensile;
-            p.group[c] = Group::Water;
-            p.make_void(c, Stress::pressure(pressure));
-        };
+        let fail = fail_wet(c, pressure);
         let mut whole = sim.clone();
-        whole.change_topology(fail);
+        whole.change_topology(&fail);
         whole.continue_stage();
         let mut near = base.clone();
-        let changed = near.change_topology_near(fail);
+        let changed = near.change_topology_near(&fail);
         let share = changed.iter().filter(|&&r| r).count() as f64 / changed.len() as f64;
         println!("particle {c}: {:.2} % of the particles recomputed", 100.0 * share);
         assert!(share < 0.1, "particle {c}: the change reached {:.1} % of the model", 100.0 * share);
@@ -247,4 +258,34 @@ fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
         let spliced = stiffness_before.with_rows(&near.stiffness_rows(&rows), &rows);
         assert!(spliced == near.stiffness(), "particle {c}: K with the rows near the change");
     }
+}
+
+/// The displacement a trial measures for its release (on the patch of R spacings, held
+/// outside it) predicts the equilibrium after the same failure of the whole model: the solve
+/// after a failure starts from it (`Relaxer::predict`). On the 30 m lined tunnel after its
+/// first failures, each of six front particles failed wet on a whole copy: displaced by its
+/// trial's prediction, the out-of-balance force falls to a small part of the release's.
+/// Measured: 0.044 – 0.238 of it (about 560 particles predicted each); the bound 0.35 is the
+/// worst plus half of it (no prediction leaves 1).
+#[test]
+fn a_trial_predicts_the_displacement_after_its_failure() {
+    let (sim, pressure) = after_three_failures();
+    let base = energy::trial_base(&sim);
+    let n = sim.model.particles.len();
+    let front: Vec<usize> = (0..n).filter(|&i| energy::front(&sim)[i]).collect();
+    let mut worst: f64 = 0.0;
+    for &c in front.iter().step_by(front.len().div_ceil(6)) {
+        let (_, prediction) = energy::release_rate_now(&base, pressure, c).unwrap();
+        let mut whole = sim.clone();
+        whole.change_topology(fail_wet(c, pressure));
+        whole.continue_stage();
+        let release = whole.force_norm();
+        let mut du = vec![[0.0; 2]; n];
+        prediction.iter().for_each(|&(i, u)| du[i] = u);
+        whole.apply_displacement(&du).unwrap();
+        let ratio = whole.force_norm() / release;
+        println!("particle {c}: {} particles predicted, force left {ratio:.3} of the release", prediction.len());
+        worst = worst.max(ratio);
+    }
+    assert!(worst < 0.35, "the prediction left {worst:.3} of the release's force");
 }

@@ -34,7 +34,7 @@ use faer::{Conj, Mat, Par};
 use rayon::prelude::*;
 
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
-use super::pressurization::{Criterion, Failing, apply_failures, apply_failures_near, with_debris};
+use super::pressurization::{Criterion, Event, Failing, apply_failures, apply_failures_near, with_debris};
 use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stiffness::Stiffness;
 use crate::sph::stress::Stress;
@@ -85,12 +85,16 @@ pub fn strain_energy(s: &Stress, shear_modulus: f64, bulk_modulus: f64, volume: 
 }
 
 /// A trial failure of one particle on a copy of a state: the copy after the topology change,
-/// the failed particles (the candidate and its debris) with their stresses before, and the
-/// out-of-balance force r the failure leaves on the solids.
+/// the failed particles (the candidate and its debris) with their stresses before, the
+/// out-of-balance force r the failure leaves on the solids, and what its self-equilibration
+/// adds to the raw force on the particles recomputed (`near`; carried by the copy only where
+/// it is solved whole, [`solve_model`]).
 struct Trial {
     sim: Simulation,
     failed: Vec<(usize, Stress)>,
     release: Vec<[f64; 2]>,
+    correction: Vec<[f64; 2]>,
+    near: Vec<bool>,
 }
 
 /// The state on which the trial failures of `state` are made: where the release is solved on
@@ -121,8 +125,7 @@ fn fail_on_copy(base: &Simulation, c: usize, pressure: f64) -> Trial {
     let mut release = raw.clone();
     self_equilibrate(&mut release, &p.reference, &p.mass);
     let correction: Vec<[f64; 2]> = release.iter().zip(&raw).map(|(b, r)| [b[0] - r[0], b[1] - r[1]]).collect();
-    sim.add_carried_force_near(&correction, &near);
-    Trial { sim, failed, release }
+    Trial { sim, failed, release, correction, near }
 }
 
 /// Removes the net force and moment of a release over the particles it acts on (a rigid
@@ -282,11 +285,12 @@ impl Solver {
         if radius > 0.0 { Solver::Patches { radius, factors: None } } else { Solver::Model(None) }
     }
 
-    /// Δu of `trial` (candidate c), factorising on the first trial of a failure. On patches:
-    /// held at distance R, the release ½ rᵀΔu falls short of the whole model's by an amount
-    /// that falls like 1/R (measured on the crack block: 0.47/R of its pressure in spacings,
-    /// README 'Fracture energy'), so Δu = 2 Δu_R − Δu_{R/2} (Richardson) removes it.
-    fn displacement(&mut self, trial: &mut Trial, c: usize) -> Result<Vec<[f64; 2]>, SolverError> {
+    /// Δu of `trial` (candidate c) for its release, and the displacement field, factorising
+    /// on the first trial of a failure. On patches: held at distance R, the release ½ rᵀΔu
+    /// falls short of the whole model's by an amount that falls like 1/R (measured on the crack
+    /// block: 0.47/R of its pressure in spacings, README 'Fracture energy'), so Δu = 2 Δu_R −
+    /// Δu_{R/2} (Richardson) removes it; the field is Δu_R (the extrapolation jumps at R/2).
+    fn displacement(&mut self, trial: &mut Trial, c: usize) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
         match self {
             Solver::Patches { radius, factors } => {
                 if factors.is_none() {
@@ -299,9 +303,10 @@ impl Solver {
                 }
                 let [inner, outer] = &**factors.as_ref().expect("factorised above");
                 let (near, far) = (inner.solve(&trial.release), outer.solve(&trial.release));
-                Ok(near.iter().zip(&far).map(|(n, f)| [2.0 * f[0] - n[0], 2.0 * f[1] - n[1]]).collect())
+                let extrapolated = near.iter().zip(&far).map(|(n, f)| [2.0 * f[0] - n[0], 2.0 * f[1] - n[1]]).collect();
+                Ok([extrapolated, far])
             }
-            Solver::Model(factorised) => solve_model(trial, c, factorised),
+            Solver::Model(factorised) => solve_model(trial, c, factorised).map(|du| [du.clone(), du]),
         }
     }
 }
@@ -315,6 +320,7 @@ fn solve_model(
 ) -> Result<Vec<[f64; 2]>, SolverError> {
     let label = format!("trial failure of particle {c}");
     let sim = &mut trial.sim;
+    sim.add_carried_force_near(&trial.correction, &trial.near);
     let before = sim.model.particles.position.clone();
     let reference = dot(&trial.release, &trial.release).sqrt();
     if reference > 0.0 {
@@ -360,9 +366,13 @@ fn stored(state: &Simulation, failed: &[(usize, Stress)], stress: impl Fn(usize,
         .sum()
 }
 
+/// The displacement by which a trial failure's release moves the solids, where it is not
+/// zero (particle, Δu): a prediction of the equilibrium after the same failure of the state.
+pub type Prediction = Vec<(usize, [f64; 2])>;
+
 /// The energy release rate G(q) (J/m²) of failing one particle, a quadratic in the water
-/// pressure q between topology changes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// pressure q between topology changes, with the displacement of its release, affine in q.
+#[derive(Debug, Clone, PartialEq)]
 pub struct ReleaseRate {
     /// The pressure of the first state (Pa).
     pub from: f64,
@@ -370,6 +380,8 @@ pub struct ReleaseRate {
     pub to: f64,
     /// G = c₀ + c₁ t + c₂ t², t = (q − from)/(to − from).
     pub coefficients: [f64; 3],
+    /// Δu = Δu₀ + t Δu₁ where not zero: (particle, Δu₀, Δu₁).
+    displacement: Vec<(usize, [f64; 2], [f64; 2])>,
 }
 
 impl ReleaseRate {
@@ -379,6 +391,17 @@ impl ReleaseRate {
         let [c0, c1, c2] = self.coefficients;
         c0 + t * (c1 + t * c2)
     }
+
+    /// The displacement of the release at pressure q.
+    pub fn displacement_at(&self, q: f64) -> Prediction {
+        let t = (q - self.from) / (self.to - self.from);
+        self.displacement.iter().map(|&(i, u, du)| (i, [u[0] + t * du[0], u[1] + t * du[1]])).collect()
+    }
+}
+
+/// The entries of a displacement that are not zero.
+fn sparse(du: &[[f64; 2]]) -> Prediction {
+    du.iter().enumerate().filter(|(_, u)| **u != [0.0; 2]).map(|(i, u)| (i, *u)).collect()
 }
 
 /// G(q) of failing particle c from its trial failures on the equilibrium states `at` (water
@@ -394,8 +417,8 @@ pub fn release_rate(
     let mut solve = Solver::new(release_radius(at));
     let mut a = fail_on_copy(at, c, from);
     let mut b = fail_on_copy(probe, c, to);
-    let du_a = solve.displacement(&mut a, c)?;
-    let du_b = solve.displacement(&mut b, c)?;
+    let [du_a, field_a] = solve.displacement(&mut a, c)?;
+    let [du_b, field_b] = solve.displacement(&mut b, c)?;
     let dr: Vec<[f64; 2]> = a.release.iter().zip(&b.release).map(|(x, y)| [y[0] - x[0], y[1] - x[1]]).collect();
     let du: Vec<[f64; 2]> = du_a.iter().zip(&du_b).map(|(x, y)| [y[0] - x[0], y[1] - x[1]]).collect();
     let work = [0.5 * dot(&a.release, &du_a), 0.5 * (dot(&a.release, &du) + dot(&dr, &du_a)), 0.5 * dot(&dr, &du)];
@@ -406,16 +429,20 @@ pub fn release_rate(
     let u2 = stored(at, &a.failed, |i, s| sb(i).add(s.scale(-1.0)));
     let width = at.model.particles.volume[c].sqrt();
     let coefficients = [(work[0] + u0) / width, (work[1] + u1 - u0 - u2) / width, (work[2] + u2) / width];
-    Ok(ReleaseRate { from, to, coefficients })
+    let displacement = (0..field_a.len())
+        .filter(|&i| field_a[i] != [0.0; 2] || field_b[i] != [0.0; 2])
+        .map(|i| (i, field_a[i], [field_b[i][0] - field_a[i][0], field_b[i][1] - field_a[i][1]]))
+        .collect();
+    Ok(ReleaseRate { from, to, coefficients, displacement })
 }
 
 /// G (J/m²) of failing particle c at the equilibrium state whose [`trial_base`] is `state`
-/// (water pressure `pressure`).
-pub fn release_rate_now(state: &Simulation, pressure: f64, c: usize) -> Result<f64, SolverError> {
+/// (water pressure `pressure`), with the displacement of its release.
+pub fn release_rate_now(state: &Simulation, pressure: f64, c: usize) -> Result<(f64, Prediction), SolverError> {
     let mut trial = fail_on_copy(state, c, pressure);
-    let du = Solver::new(release_radius(state)).displacement(&mut trial, c)?;
+    let [du, field] = Solver::new(release_radius(state)).displacement(&mut trial, c)?;
     let u = stored(state, &trial.failed, |_, s| *s);
-    Ok((0.5 * dot(&trial.release, &du) + u) / state.model.particles.volume[c].sqrt())
+    Ok(((0.5 * dot(&trial.release, &du) + u) / state.model.particles.volume[c].sqrt(), sparse(&field)))
 }
 
 fn release_radius(sim: &Simulation) -> f64 {
@@ -426,12 +453,12 @@ fn release_radius(sim: &Simulation) -> f64 {
 /// index ≥ 1) meet the strength criterion; those away from fronts fail by it, a front particle
 /// only when its release reaches its G_F as well (recorded as governed by the energy: at one
 /// pressure it is the condition that came last). Returns the failures with their criticality
-/// (the failure index, or G/G_F at a front).
+/// (the failure index, or G/G_F at a front) and, at a front, the displacement of the release.
 pub fn coupled(
     state: &Simulation,
     pressure: f64,
     violators: Vec<(usize, FailureMode, f64)>,
-) -> Result<Vec<(Failing, f64)>, SolverError> {
+) -> Result<Vec<Event>, SolverError> {
     let front = front(state);
     // the trials are independent: a few at a time, one per thread (each holds a copy of the
     // model), their results taken in the violators' order whatever the threads
@@ -439,7 +466,7 @@ pub fn coupled(
     let base = if at_front.is_empty() { Cow::Borrowed(state) } else { trial_base(state) };
     let mut rates = Vec::with_capacity(at_front.len());
     for chunk in at_front.chunks(rayon::current_num_threads().max(1)) {
-        let chunk_rates: Vec<Result<f64, SolverError>> =
+        let chunk_rates: Vec<Result<(f64, Prediction), SolverError>> =
             chunk.par_iter().map(|&i| release_rate_now(&base, pressure, i)).collect();
         for rate in chunk_rates {
             rates.push(rate?);
@@ -449,13 +476,14 @@ pub fn coupled(
     let mut out = Vec::new();
     for (i, mode, index) in violators {
         if !front[i] {
-            out.push((Failing::by_strength(i, mode), index));
+            out.push((Failing::by_strength(i, mode), index, None));
             continue;
         }
-        let g = rates.next().expect("a release rate per front violator");
+        let (g, displacement) = rates.next().expect("a release rate per front violator");
         let g_f = fracture_energy(state, i);
         if g >= g_f {
-            out.push((Failing { particle: i, mode, criterion: Criterion::Energy, release_rate: Some(g) }, g / g_f));
+            let failing = Failing { particle: i, mode, criterion: Criterion::Energy, release_rate: Some(g) };
+            out.push((failing, g / g_f, Some(displacement)));
         }
     }
     Ok(out)
@@ -481,9 +509,11 @@ mod tests {
 
     #[test]
     fn release_rate_is_the_quadratic_through_its_coefficients() {
-        let g = ReleaseRate { from: 1e6, to: 2e6, coefficients: [10.0, 4.0, 2.0] };
+        let g = ReleaseRate { from: 1e6, to: 2e6, coefficients: [10.0, 4.0, 2.0], displacement: Vec::new() };
         assert_eq!(g.at(1e6), 10.0);
         assert_eq!(g.at(2e6), 16.0);
         assert_eq!(g.at(3e6), 10.0 + 8.0 + 8.0);
+        let g = ReleaseRate { displacement: vec![(3, [1.0, 2.0], [0.5, -1.0])], ..g };
+        assert_eq!(g.displacement_at(1.5e6), vec![(3, [1.25, 1.5])]);
     }
 }

@@ -155,10 +155,11 @@ fn energy_events(
     probe_pressure: f64,
     p_max: f64,
     by_strength: Vec<(Failing, f64)>,
-) -> Result<Vec<(Failing, f64)>, SolverError> {
+) -> Result<Vec<Event>, SolverError> {
     let front = energy::front(at_p);
-    let (mut candidates, mut events): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
+    let (mut candidates, away): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
     candidates.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut events: Vec<Event> = away.into_iter().map(|(failing, q)| (failing, q, None)).collect();
     let mut earliest = events.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
     let mut bases = None;
     // the trials run a few at a time, one per thread; their results are taken in order as if
@@ -185,7 +186,8 @@ fn energy_events(
             };
             if let Some((q, criterion)) = q {
                 earliest = earliest.min(q);
-                events.push((Failing { criterion, release_rate: Some(rate.at(q)), ..failing }, q));
+                let failing = Failing { criterion, release_rate: Some(rate.at(q)), ..failing };
+                events.push((failing, q, Some(rate.displacement_at(q))));
             }
         }
     }
@@ -333,6 +335,10 @@ pub struct Failing {
     pub release_rate: Option<f64>,
 }
 
+/// A failure, the pressure of its event or its criticality, and where its trial measured it
+/// (a crack front, [`energy`]) the displacement of its release.
+pub type Event = (Failing, f64, Option<energy::Prediction>);
+
 impl Failing {
     /// A failure by the strength criterion.
     pub fn by_strength(particle: usize, mode: FailureMode) -> Failing {
@@ -347,8 +353,15 @@ pub(super) fn with_debris(sim: &Simulation, mut failed: Vec<Failing>) -> Vec<Fai
     let p = &sim.model.particles;
     let mut gone = vec![false; p.len()];
     failed.iter().for_each(|f| gone[f.particle] = true);
+    // a particle can be left loose only beside one gone in the last round (adjacency is
+    // symmetric); the others' counts did not change
+    let mut last: Vec<usize> = failed.iter().map(|f| f.particle).collect();
     loop {
-        let loose: Vec<usize> = (0..p.len())
+        let mut beside: Vec<usize> = last.iter().flat_map(|&j| adjacent(sim, j, true)).collect();
+        beside.sort_unstable();
+        beside.dedup();
+        let loose: Vec<usize> = beside
+            .into_iter()
             .filter(|&i| p.phase[i] == Phase::Solid && !gone[i] && p.strength[i].is_some())
             .filter(|&i| {
                 let around = adjacent(sim, i, true);
@@ -359,7 +372,7 @@ pub(super) fn with_debris(sim: &Simulation, mut failed: Vec<Failing>) -> Vec<Fai
         if loose.is_empty() {
             return failed;
         }
-        for i in loose {
+        for &i in &loose {
             gone[i] = true;
             failed.push(Failing {
                 particle: i,
@@ -368,6 +381,7 @@ pub(super) fn with_debris(sim: &Simulation, mut failed: Vec<Failing>) -> Vec<Fai
                 release_rate: None,
             });
         }
+        last = loose;
     }
 }
 
@@ -424,6 +438,9 @@ pub struct Fracturing {
     pub result: FractureResult,
     pressure: f64,
     increment: u32,
+    /// The displacement of the last failures' releases that their trials measured, from which
+    /// the relaxation after them starts ([`Relaxer::predict`]).
+    prediction: Option<Vec<[f64; 2]>>,
 }
 
 impl Fracturing {
@@ -436,7 +453,7 @@ impl Fracturing {
             pressure_step: step,
             ..Default::default()
         };
-        Fracturing { result, pressure: 0.0, increment: 0 }
+        Fracturing { result, pressure: 0.0, increment: 0, prediction: None }
     }
 
     /// Sets the water pressure the records carry (paper-steps runs).
@@ -484,21 +501,36 @@ impl Fracturing {
                 (mode != FailureMode::None).then(|| (i, mode, failure_index(&p.stress[i], strength)))
             })
             .collect();
-        let mut failing: Vec<(Failing, f64)> = if growth(sim) == CrackGrowth::Energy && !violators.is_empty() {
+        let mut failing = if growth(sim) == CrackGrowth::Energy && !violators.is_empty() {
             energy::coupled(sim, self.pressure, violators)?
         } else {
-            violators.into_iter().map(|(i, mode, index)| (Failing::by_strength(i, mode), index)).collect()
+            violators.into_iter().map(|(i, mode, index)| (Failing::by_strength(i, mode), index, None)).collect()
         };
         if most_critical {
             let top = failing.iter().map(|f| f.1).fold(f64::NEG_INFINITY, f64::max);
             failing.retain(|f| f.1 >= top * (1.0 - TIE_TOLERANCE));
         }
-        Ok(self.fail_these(sim, stage, failing.into_iter().map(|f| f.0).collect()))
+        Ok(self.fail_events(sim, stage, failing))
+    }
+
+    /// [`Fracturing::fail_these`] of the failures of `events`; the sum of the displacements
+    /// their trials measured predicts the relaxation after them (where none was measured,
+    /// it starts from the state as it is).
+    fn fail_events(&mut self, sim: &mut Simulation, stage: &str, events: Vec<Event>) -> usize {
+        let mut predicted: Option<Vec<[f64; 2]>> = None;
+        for (i, du) in events.iter().filter_map(|e| e.2.as_ref()).flatten() {
+            let sum = predicted.get_or_insert_with(|| vec![[0.0; 2]; sim.model.particles.len()]);
+            sum[*i] = [sum[*i][0] + du[0], sum[*i][1] + du[1]];
+        }
+        let failed = self.fail_these(sim, stage, events.into_iter().map(|e| e.0).collect());
+        self.prediction = predicted;
+        failed
     }
 
     /// Fails the particles `failed` and the loose debris they leave, records them, lets water
     /// into the fissures it reaches; returns how many failed.
     fn fail_these(&mut self, sim: &mut Simulation, stage: &str, failed: Vec<Failing>) -> usize {
+        self.prediction = None;
         if failed.is_empty() {
             return 0;
         }
@@ -588,6 +620,9 @@ impl Fracturing {
         observer: &mut dyn Observer,
     ) -> Result<StageSummary, SolverError> {
         let name = format!("{stage} round {round}");
+        if let Some(du) = self.prediction.take() {
+            relaxer.predict(du);
+        }
         for _ in 0..MAX_DETACHMENTS {
             match relaxer.relax(sim, stage_index, &name, Relaxation::AfterFailure, observer) {
                 Err(SolverError::Loose { particles, .. }) => {
@@ -655,6 +690,9 @@ impl Fracturing {
             self.result.stopped_by = "the lining failed through".into();
             return Ok(());
         }
+        // the displacement of the last response (p to p + Δp): it predicts the next, whose
+        // topology differs only where the failures since were
+        let mut response: Option<Vec<[f64; 2]>> = None;
         loop {
             // the response to the pressure: one more solve at p + Δp
             let probe = p + spec.pressure_step;
@@ -662,9 +700,25 @@ impl Fracturing {
             let position_at_p = sim.model.particles.position.clone();
             let at_p = (spec.growth == CrackGrowth::Energy).then(|| sim.clone());
             set_water_pressure(sim, probe);
+            if let Some(du) = response.take() {
+                relaxer.predict(du);
+            }
             let probe_label = format!("{name} p = {:.4} MPa (response)", probe / 1e6);
             summaries.push(relaxer.relax(sim, stage_index, &probe_label, Relaxation::LoadCase, observer)?);
             let pts = &sim.model.particles;
+            let du: Vec<[f64; 2]> = (0..pts.len())
+                .map(|i| {
+                    if pts.phase[i] != Phase::Solid {
+                        return [0.0; 2];
+                    }
+                    [0, 1].map(|a| pts.position[i][a] - position_at_p[i][a])
+                })
+                .collect();
+            // the state at pressure q is the affine one through p and the probe
+            let affine = |q: f64| -> Vec<[f64; 2]> {
+                let t = (q - probe) / spec.pressure_step;
+                du.iter().map(|u| u.map(|x| t * x)).collect()
+            };
             let by_strength = (0..pts.len())
                 .filter(|&i| pts.phase[i] == Phase::Solid)
                 .filter_map(|i| {
@@ -676,11 +730,12 @@ impl Fracturing {
                 .collect::<Vec<_>>();
             let next = match &at_p {
                 Some(at_p) => energy_events(at_p, sim, p, probe, spec.pressure_max, by_strength)?,
-                None => by_strength,
+                None => by_strength.into_iter().map(|(failing, q)| (failing, q, None)).collect(),
             };
             let Some(event) = next.iter().map(|e| e.1).min_by(f64::total_cmp) else {
                 self.pressure = spec.pressure_max;
                 set_water_pressure(sim, spec.pressure_max);
+                relaxer.predict(affine(spec.pressure_max));
                 summaries.push(relaxer.relax(
                     sim,
                     stage_index,
@@ -695,22 +750,10 @@ impl Fracturing {
             self.increment += 1;
             self.pressure = event;
             set_water_pressure(sim, event);
-            // the state at the event is the affine one through p and the probe: solved from there
-            let t = (event - probe) / spec.pressure_step;
-            let pts = &sim.model.particles;
-            relaxer.predict(
-                (0..pts.len())
-                    .map(|i| {
-                        if pts.phase[i] != Phase::Solid {
-                            return [0.0; 2];
-                        }
-                        [0, 1].map(|a| t * (pts.position[i][a] - position_at_p[i][a]))
-                    })
-                    .collect(),
-            );
+            relaxer.predict(affine(event));
             summaries.push(relaxer.relax(sim, stage_index, &label(event), Relaxation::LoadCase, observer)?);
-            let failing = next.iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).map(|e| e.0).collect();
-            self.fail_these(sim, &label(event), failing);
+            let failing = next.into_iter().filter(|e| e.1 <= event * (1.0 + TIE_TOLERANCE)).collect();
+            self.fail_events(sim, &label(event), failing);
             let mut through = failed_through(sim, &lining);
             let limit = spec.max_failed > 0 && self.result.failures.len() >= spec.max_failed;
             if !through && !limit {
@@ -721,6 +764,7 @@ impl Fracturing {
             if self.settled_at(event, through, spec.max_failed) {
                 return Ok(());
             }
+            response = Some(du);
             p = event;
         }
     }

@@ -3,12 +3,11 @@
 //! stage-displacement gradients ∇v_i = Σ_j V_j (v_j − v_i) ⊗ L_i ∇W_ij over solid neighbours.
 //! The same neighbour pass gathers the carriers' stress for [`crate::sph::forces::carrier_load`].
 
-use rayon::prelude::*;
-
 use super::boundary::Ghost;
 use super::forces::carrier_load::{self, CarrierLoad, CarrierSum};
 use super::neighbours::NeighbourList;
 use super::particles::{Group, Particles, Phase, PointState};
+use super::rows;
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, times_transpose};
 use crate::config::CrackSpec;
@@ -122,8 +121,8 @@ pub struct GradientInput<'a> {
     pub hourglass: bool,
     /// Whether water carriers act with the directional form (paper eq. 11).
     pub directional: bool,
-    /// The particles to compute (`None`: all); the others get the non-solid's values.
-    pub rows: Option<&'a [bool]>,
+    /// The particles to compute, ascending (`None`: all).
+    pub rows: Option<&'a [usize]>,
 }
 
 /// Corrected gradients and the own carrier load of one particle.
@@ -139,58 +138,55 @@ pub struct ParticleGradient {
     pub carrier: CarrierLoad,
 }
 
-/// The gradients of every particle in one neighbour pass (zero, L = I for non-solids and
-/// the particles outside `rows`).
+/// The gradients of the particles of `rows` (of every particle with None), in their order,
+/// in one neighbour pass (zero, L = I for non-solids).
 pub fn compute(input: &GradientInput) -> Vec<ParticleGradient> {
     let p = input.particles;
     let displacement = |j: usize| input.stage_displacement[j];
-    (0..p.len())
-        .into_par_iter()
-        .map(|i| {
-            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
-                return ParticleGradient {
-                    velocity: ZERO,
-                    displacement: ZERO,
-                    correction: IDENTITY,
-                    carrier: CarrierLoad { mean: Stress::ZERO, weight: 0.0 },
+    rows::map(p.len(), input.rows, |i| {
+        if p.phase[i] != Phase::Solid {
+            return ParticleGradient {
+                velocity: ZERO,
+                displacement: ZERO,
+                correction: IDENTITY,
+                carrier: CarrierLoad { mean: Stress::ZERO, weight: 0.0 },
+            };
+        }
+        let xi = input.kernel_points[i];
+        let vi = p.velocity[i];
+        let ui = displacement(i);
+        let mut sums = GradientSums::default();
+        let mut carried = CarrierSum::default();
+        let start = input.neighbours.offsets[i];
+        for (k, &j) in input.neighbours.of(i).iter().enumerate() {
+            let j = j as usize;
+            let (g, w) = input.pair_kernel[start + k];
+            if w == 0.0 {
+                continue;
+            }
+            let crack = input.pair_crack[start + k];
+            let pj = &input.point_states[j];
+            if crack != 0 || !pj.solid {
+                let cut_by_particle = (crack as usize).checked_sub(input.cracks.len() + 1);
+                let sc = if let Some(k) = cut_by_particle {
+                    input.point_states[k].stress
+                } else if crack != 0 {
+                    Stress::pressure(input.cracks[crack as usize - 1].pressure)
+                } else if input.directional && j < p.len() && p.group[j] == Group::Water {
+                    carrier_load::directional_water(xi, input.kernel_points[j], &pj.stress)
+                } else {
+                    pj.stress
                 };
+                carried.add(sc, w);
+                continue;
             }
-            let xi = input.kernel_points[i];
-            let vi = p.velocity[i];
-            let ui = displacement(i);
-            let mut sums = GradientSums::default();
-            let mut carried = CarrierSum::default();
-            let start = input.neighbours.offsets[i];
-            for (k, &j) in input.neighbours.of(i).iter().enumerate() {
-                let j = j as usize;
-                let (g, w) = input.pair_kernel[start + k];
-                if w == 0.0 {
-                    continue;
-                }
-                let crack = input.pair_crack[start + k];
-                let pj = &input.point_states[j];
-                if crack != 0 || !pj.solid {
-                    let cut_by_particle = (crack as usize).checked_sub(input.cracks.len() + 1);
-                    let sc = if let Some(k) = cut_by_particle {
-                        input.point_states[k].stress
-                    } else if crack != 0 {
-                        Stress::pressure(input.cracks[crack as usize - 1].pressure)
-                    } else if input.directional && j < p.len() && p.group[j] == Group::Water {
-                        carrier_load::directional_water(xi, input.kernel_points[j], &pj.stress)
-                    } else {
-                        pj.stress
-                    };
-                    carried.add(sc, w);
-                    continue;
-                }
-                let uj = if input.hourglass { displacement(j) } else { [0.0; 2] };
-                sums.add(pj.volume, g, xi, input.kernel_points[j], vi, pj.velocity, ui, uj);
-            }
-            let carrier = carried.mean();
-            let (velocity, displacement, correction) = sums.finish(input.correction);
-            ParticleGradient { velocity, displacement, correction, carrier }
-        })
-        .collect()
+            let uj = if input.hourglass { displacement(j) } else { [0.0; 2] };
+            sums.add(pj.volume, g, xi, input.kernel_points[j], vi, pj.velocity, ui, uj);
+        }
+        let carrier = carried.mean();
+        let (velocity, displacement, correction) = sums.finish(input.correction);
+        ParticleGradient { velocity, displacement, correction, carrier }
+    })
 }
 
 #[cfg(test)]

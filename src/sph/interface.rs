@@ -14,11 +14,10 @@
 //! beside a stressed one), the particles beside it get that imbalance's kink once, as a
 //! stress ([`InterfaceStrain::formation_stress`]).
 
-use rayon::prelude::*;
-
 use super::boundary::Ghost;
 use super::model::Model;
 use super::particles::Phase;
+use super::rows;
 use super::stress::Stress;
 use super::tensor2::{Mat2, apply};
 
@@ -87,8 +86,8 @@ pub struct InterfaceInput<'a> {
     pub point_states: &'a [super::particles::PointState],
     /// The correction matrix L_i of each particle.
     pub correction: &'a [Mat2],
-    /// The particles to compute (`None`: all); None for the others.
-    pub rows: Option<&'a [bool]>,
+    /// The particles to compute, ascending (`None`: all).
+    pub rows: Option<&'a [usize]>,
 }
 
 /// The particle (itself, or a ghost's source) that point j stands for.
@@ -96,92 +95,90 @@ fn source(ghosts: &[Ghost], n: usize, j: usize) -> Option<usize> {
     if j < n { Some(j) } else { ghosts[j - n].source }
 }
 
-/// The map of every solid particle with solid neighbours of another material (None elsewhere,
-/// where the moduli of both sides are equal, and outside `rows`).
+/// The map of each particle of `rows` (of every particle with None), in their order: for a
+/// solid with solid neighbours of another material (None elsewhere and where the moduli of
+/// both sides are equal).
 pub fn strain_maps(input: &InterfaceInput) -> Vec<Option<InterfaceStrain>> {
     let (p, ghosts) = (&input.model.particles, &input.model.ghosts);
     let n = p.len();
     let lame = |k: usize| (p.bulk_modulus[k] - 2.0 / 3.0 * p.shear_modulus[k], p.shear_modulus[k]);
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
-                return None;
-            }
-            let start = input.neighbours.offsets[i];
-            // the other material's neighbours: (pair, point, source)
-            let other: Vec<(usize, usize, usize)> = input
-                .neighbours
-                .of(i)
-                .iter()
-                .enumerate()
-                .filter_map(|(k, &j)| {
-                    let (pair, j) = (start + k, j as usize);
-                    let usable =
-                        input.pair_kernel[pair].1 != 0.0 && input.pair_crack[pair] == 0 && input.point_states[j].solid;
-                    let s = source(ghosts, n, j)?;
-                    (usable && p.material[s] != p.material[i]).then_some((pair, j, s))
-                })
-                .collect();
-            let &(_, _, nearest) =
-                other.iter().max_by(|a, b| input.pair_kernel[a.0].1.total_cmp(&input.pair_kernel[b.0].1))?;
-            let ((lambda_own, mu_own), (lambda_other, mu_other)) = (lame(i), lame(nearest));
-            if lambda_own == lambda_other && mu_own == mu_other {
-                return None;
-            }
-            let mut sum = [0.0; 2];
-            for &(pair, j, _) in &other {
-                let (g, v) = (input.pair_kernel[pair].0, input.point_states[j].volume);
-                sum = [sum[0] + v * g[0], sum[1] + v * g[1]];
-            }
-            let len = sum[0].hypot(sum[1]);
-            if len == 0.0 {
-                return None;
-            }
-            let normal = [sum[0] / len, sum[1] / len];
-            let xi = input.kernel_points[i];
-            let beyond = |j: usize| {
-                let xj = input.kernel_points[j];
-                (xj[0] - xi[0]) * normal[0] + (xj[1] - xi[1]) * normal[1]
-            };
-            // the interface lies half a spacing short of the nearest row of the other material
-            let interface =
-                other.iter().map(|&(_, j, _)| beyond(j)).fold(f64::INFINITY, f64::min) - 0.5 * input.model.spacing(i);
-            let mut moment = [0.0; 2];
-            for &(pair, j, _) in &other {
-                let lg = apply(&input.correction[i], input.pair_kernel[pair].0);
-                let weight = input.point_states[j].volume * (beyond(j) - interface);
-                moment = [moment[0] + weight * lg[0], moment[1] + weight * lg[1]];
-            }
-            // (T_other(·, n) + T_own(·, m) − T_other(·, m)) a = ((C_own − C_other) : G) n, with
-            // T(a, v) = λ (a·v) n + μ (a (v·n) + v (a·n))
-            let traction = |lambda: f64, mu: f64, v: [f64; 2]| -> Mat2 {
-                let vn = v[0] * normal[0] + v[1] * normal[1];
-                [0, 1].map(|r| {
-                    [0, 1].map(|c| lambda * normal[r] * v[c] + mu * (if r == c { vn } else { 0.0 } + v[r] * normal[c]))
-                })
-            };
-            let (t_n, t_own, t_other) = (
-                traction(lambda_other, mu_other, normal),
-                traction(lambda_own, mu_own, moment),
-                traction(lambda_other, mu_other, moment),
-            );
-            let m: Mat2 = [0, 1].map(|r| [0, 1].map(|c| t_n[r][c] + t_own[r][c] - t_other[r][c]));
-            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-            if det.abs() <= 1e-12 * (m[0][0].abs() + m[1][1].abs()).powi(2) || !det.is_finite() {
-                return None;
-            }
-            Some(InterfaceStrain {
-                normal,
-                kink_moment: moment,
-                inverse: [[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]],
-                lambda_jump: lambda_own - lambda_other,
-                shear_jump: mu_own - mu_other,
-                own_moduli: (lambda_own, mu_own),
-                nearest_other: nearest,
+    rows::map(n, input.rows, |i| {
+        if p.phase[i] != Phase::Solid {
+            return None;
+        }
+        let start = input.neighbours.offsets[i];
+        // the other material's neighbours: (pair, point, source)
+        let other: Vec<(usize, usize, usize)> = input
+            .neighbours
+            .of(i)
+            .iter()
+            .enumerate()
+            .filter_map(|(k, &j)| {
+                let (pair, j) = (start + k, j as usize);
+                let usable =
+                    input.pair_kernel[pair].1 != 0.0 && input.pair_crack[pair] == 0 && input.point_states[j].solid;
+                let s = source(ghosts, n, j)?;
+                (usable && p.material[s] != p.material[i]).then_some((pair, j, s))
             })
+            .collect();
+        let &(_, _, nearest) =
+            other.iter().max_by(|a, b| input.pair_kernel[a.0].1.total_cmp(&input.pair_kernel[b.0].1))?;
+        let ((lambda_own, mu_own), (lambda_other, mu_other)) = (lame(i), lame(nearest));
+        if lambda_own == lambda_other && mu_own == mu_other {
+            return None;
+        }
+        let mut sum = [0.0; 2];
+        for &(pair, j, _) in &other {
+            let (g, v) = (input.pair_kernel[pair].0, input.point_states[j].volume);
+            sum = [sum[0] + v * g[0], sum[1] + v * g[1]];
+        }
+        let len = sum[0].hypot(sum[1]);
+        if len == 0.0 {
+            return None;
+        }
+        let normal = [sum[0] / len, sum[1] / len];
+        let xi = input.kernel_points[i];
+        let beyond = |j: usize| {
+            let xj = input.kernel_points[j];
+            (xj[0] - xi[0]) * normal[0] + (xj[1] - xi[1]) * normal[1]
+        };
+        // the interface lies half a spacing short of the nearest row of the other material
+        let interface =
+            other.iter().map(|&(_, j, _)| beyond(j)).fold(f64::INFINITY, f64::min) - 0.5 * input.model.spacing(i);
+        let mut moment = [0.0; 2];
+        for &(pair, j, _) in &other {
+            let lg = apply(&input.correction[i], input.pair_kernel[pair].0);
+            let weight = input.point_states[j].volume * (beyond(j) - interface);
+            moment = [moment[0] + weight * lg[0], moment[1] + weight * lg[1]];
+        }
+        // (T_other(·, n) + T_own(·, m) − T_other(·, m)) a = ((C_own − C_other) : G) n, with
+        // T(a, v) = λ (a·v) n + μ (a (v·n) + v (a·n))
+        let traction = |lambda: f64, mu: f64, v: [f64; 2]| -> Mat2 {
+            let vn = v[0] * normal[0] + v[1] * normal[1];
+            [0, 1].map(|r| {
+                [0, 1].map(|c| lambda * normal[r] * v[c] + mu * (if r == c { vn } else { 0.0 } + v[r] * normal[c]))
+            })
+        };
+        let (t_n, t_own, t_other) = (
+            traction(lambda_other, mu_other, normal),
+            traction(lambda_own, mu_own, moment),
+            traction(lambda_other, mu_other, moment),
+        );
+        let m: Mat2 = [0, 1].map(|r| [0, 1].map(|c| t_n[r][c] + t_own[r][c] - t_other[r][c]));
+        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        if det.abs() <= 1e-12 * (m[0][0].abs() + m[1][1].abs()).powi(2) || !det.is_finite() {
+            return None;
+        }
+        Some(InterfaceStrain {
+            normal,
+            kink_moment: moment,
+            inverse: [[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]],
+            lambda_jump: lambda_own - lambda_other,
+            shear_jump: mu_own - mu_other,
+            own_moduli: (lambda_own, mu_own),
+            nearest_other: nearest,
         })
-        .collect()
+    })
 }
 
 #[cfg(test)]

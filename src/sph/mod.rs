@@ -15,6 +15,7 @@ pub mod material;
 pub mod model;
 pub mod neighbours;
 pub mod particles;
+pub mod rows;
 pub mod simulation;
 pub mod stiffness;
 pub mod stress;

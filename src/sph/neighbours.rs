@@ -37,6 +37,29 @@ impl NeighbourList {
     pub fn pair_count(&self) -> usize {
         self.indices.len()
     }
+
+    /// The lists turned round: for each of `n` particles s, the queries i whose list holds a
+    /// point j with `particle(j) = Some(s)` (a point standing for a particle, such as a
+    /// ghost for its source), ascending, once per such point.
+    pub fn seen_by(&self, n: usize, particle: impl Fn(usize) -> Option<usize>) -> NeighbourList {
+        let mut offsets = vec![0usize; n + 1];
+        let owner = |j: &u32| particle(*j as usize).filter(|&s| s < n);
+        for s in self.indices.iter().filter_map(owner) {
+            offsets[s + 1] += 1;
+        }
+        for s in 0..n {
+            offsets[s + 1] += offsets[s];
+        }
+        let mut next = offsets.clone();
+        let mut indices = vec![0u32; offsets[n]];
+        for i in 0..self.len() {
+            for s in self.of(i).iter().filter_map(owner) {
+                indices[next[s]] = i as u32;
+                next[s] += 1;
+            }
+        }
+        NeighbourList { offsets, indices }
+    }
 }
 
 /// The neighbour test shared by every search in this module.
@@ -377,6 +400,23 @@ mod tests {
         assert_eq!(fast.len(), n_query);
         assert_eq!(fast.offsets.len(), n_query + 1);
         fast
+    }
+
+    #[test]
+    fn seen_by_is_the_transpose_through_the_points_particles() {
+        // 300 particles and 100 further points, each standing for particle 3k or for none
+        let mut rng = SplitMix64(7);
+        let points = uniform_points(&mut rng, 400, 0.0, 1.0);
+        let n = 300;
+        let list = cell_list(&points, n, 0.12);
+        let particle = |j: usize| if j < n { Some(j) } else { j.is_multiple_of(2).then_some(3 * (j - n)) };
+        let seen_by = list.seen_by(n, particle);
+        for s in 0..n {
+            let expected: Vec<u32> = (0..n)
+                .flat_map(|i| list.of(i).iter().filter(|&&j| particle(j as usize) == Some(s)).map(move |_| i as u32))
+                .collect();
+            assert_eq!(seen_by.of(s), expected.as_slice(), "particle {s}");
+        }
     }
 
     #[test]

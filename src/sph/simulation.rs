@@ -17,7 +17,7 @@
 //!    artificial viscosity and stress. For equal densities this is eq. (1); unlike it,
 //!    it is exact for a uniform stress across an interface of two densities.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
@@ -32,7 +32,8 @@ use super::interface::{self, InterfaceInput, InterfaceStrain};
 use super::material::mie_gruneisen_tangent;
 use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
-use super::particles::{FailureMode, Particles, Phase, PointState};
+use super::particles::{FailureMode, Group, Particles, Phase, PointState};
+use super::rows;
 use super::stiffness::{self, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
@@ -77,9 +78,12 @@ pub struct Simulation {
     pub model: Model,
     /// Shared with the trial copies (`crate::protocol::energy`), which never change it.
     neighbours: Arc<NeighbourList>,
+    /// The neighbour list turned round ([`NeighbourList::seen_by`], a ghost standing for its
+    /// source), made when first needed; replaced with the list.
+    seen_by: Arc<OnceLock<NeighbourList>>,
     /// What cuts each pair: 0 nothing, crack index + 1, or cracks + 1 + k for a failed particle
     /// k whose crack it crosses (with `fracture.opaque_failures`); a cut pair is a stress carrier.
-    pair_crack: Vec<u32>,
+    pair_crack: Arc<Vec<u32>>,
     rebuild: RebuildPolicy,
     /// Positions of particles then ghosts (neighbour search input).
     points: Vec<[f64; 2]>,
@@ -195,7 +199,8 @@ impl Simulation {
         let n = model.particles.len();
         let mut sim = Simulation {
             neighbours: Arc::new(NeighbourList { offsets: vec![0], indices: vec![] }),
-            pair_crack: vec![],
+            seen_by: Arc::default(),
+            pair_crack: Arc::default(),
             rebuild: RebuildPolicy::new(skin),
             points: Vec::new(),
             ghost_states: Vec::new(),
@@ -354,7 +359,8 @@ impl Simulation {
             }
             self.neighbours = Arc::new(NeighbourList { offsets, indices });
         }
-        self.pair_crack = self.cut_pairs(None);
+        self.seen_by = Arc::default();
+        self.pair_crack = Arc::new(self.cut_pairs(None));
         self.rebuild.mark_built(&self.points);
     }
 
@@ -403,7 +409,7 @@ impl Simulation {
         };
         let recut: Vec<(usize, Vec<u32>)> =
             (0..n).into_par_iter().filter(|&i| rows[i]).map(|i| (i, row(i).collect())).collect();
-        let mut cut = self.pair_crack.clone();
+        let mut cut = self.pair_crack.to_vec();
         for (i, values) in recut {
             cut[nl.offsets[i]..nl.offsets[i + 1]].copy_from_slice(&values);
         }
@@ -413,8 +419,8 @@ impl Simulation {
     /// Velocity gradients, correction matrices and carrier loads of all solid particles
     /// (one neighbour pass, then the second-row averaging of the carrier load); with `rows`
     /// (inner, outer: the inner particles and their neighbours), the gradients and interface
-    /// maps of the outer particles and the loads of the inner ones, the others kept.
-    fn compute_velocity_gradients(&mut self, rows: Option<(&[bool], &[bool])>) {
+    /// maps of the outer particles and the loads of the inner ones (ascending), the others kept.
+    fn compute_velocity_gradients(&mut self, rows: Option<(&[usize], &[usize])>) {
         let s = &self.model.scene.solver;
         let outer = rows.map(|(_, outer)| outer);
         let grads = gradient::compute(&GradientInput {
@@ -431,15 +437,14 @@ impl Simulation {
             directional: s.water_form == WaterForm::Directional,
             rows: outer,
         });
-        let computed = |i: usize| outer.is_none_or(|outer| outer[i]);
-        let mut own_load = Vec::with_capacity(grads.len());
-        for (i, g) in grads.into_iter().enumerate() {
-            if computed(i) {
-                self.velocity_gradient[i] = g.velocity;
-                self.displacement_gradient[i] = g.displacement;
-                self.correction[i] = g.correction;
-            }
-            own_load.push(g.carrier);
+        let n = self.model.particles.len();
+        // a particle not computed carries no load of its own (the non-solids' value)
+        let mut own_load = vec![carrier_load::CarrierLoad { mean: Stress::ZERO, weight: 0.0 }; n];
+        for (i, g) in rows::particles(n, outer).zip(grads) {
+            self.velocity_gradient[i] = g.velocity;
+            self.displacement_gradient[i] = g.displacement;
+            self.correction[i] = g.correction;
+            own_load[i] = g.carrier;
         }
         if s.interface_strain && s.correction && self.model.scene.domain.layout == Layout::Fitted {
             let maps = interface::strain_maps(&InterfaceInput {
@@ -455,13 +460,13 @@ impl Simulation {
             if outer.is_none() {
                 self.interface_strain = maps;
             } else {
-                for (i, map) in maps.into_iter().enumerate().filter(|&(i, _)| computed(i)) {
+                for (i, map) in rows::particles(n, outer).zip(maps) {
                     self.interface_strain[i] = map;
                 }
             }
-            for (i, (g, map)) in self.velocity_gradient.iter_mut().zip(&self.interface_strain).enumerate() {
-                if let Some(map) = map.as_ref().filter(|_| computed(i)) {
-                    *g = map.own_gradient(*g);
+            for i in rows::particles(n, outer) {
+                if let Some(map) = &self.interface_strain[i] {
+                    self.velocity_gradient[i] = map.own_gradient(self.velocity_gradient[i]);
                 }
             }
         } else {
@@ -476,7 +481,7 @@ impl Simulation {
             inner,
         );
         if let Some(inner) = inner {
-            for (i, l) in load.into_iter().enumerate().filter(|&(i, _)| inner[i]) {
+            for (&i, l) in inner.iter().zip(load) {
                 self.load[i] = l;
             }
         } else {
@@ -529,7 +534,7 @@ impl Simulation {
     /// [`crate::sph::forces`]), then the removal of rigid modes when it is on; with `rows`
     /// (inner, outer as [`Simulation::compute_velocity_gradients`]) of the inner particles only,
     /// the others kept.
-    fn compute_forces(&mut self, rows: Option<(&[bool], &[bool])>) {
+    fn compute_forces(&mut self, rows: Option<(&[usize], &[usize])>) {
         let s = &self.model.scene.solver;
         let h = self.model.smoothing_length;
         let results = forces::compute(&ForceInput {
@@ -553,11 +558,9 @@ impl Simulation {
             rows,
         });
         let p = &mut self.model.particles;
-        for (i, (f, a)) in results.into_iter().enumerate() {
-            if rows.is_none_or(|(inner, _)| inner[i]) {
-                self.force[i] = f;
-                p.acceleration[i] = a;
-            }
+        for (i, (f, a)) in rows::particles(p.len(), rows.map(|(inner, _)| inner)).zip(results) {
+            self.force[i] = f;
+            p.acceleration[i] = a;
         }
         if self.remove_net_force {
             // no support: the small net force and moment of a release after failures would
@@ -617,6 +620,8 @@ impl Simulation {
     /// [`Simulation::evaluate`] of the inner particles of `rows` (inner, outer: the inner ones
     /// and their neighbours; `None`: all), the others kept.
     fn evaluate_rows(&mut self, rows: Option<(&[bool], &[bool])>) {
+        let listed = rows.map(|(inner, outer)| (rows::listed(inner), rows::listed(outer)));
+        let rows = listed.as_ref().map(|(inner, outer)| (inner.as_slice(), outer.as_slice()));
         self.refresh_points();
         self.compute_velocity_gradients(rows);
         self.compute_forces(rows);
@@ -894,7 +899,7 @@ impl Simulation {
     /// error of the rock's large hoop stress against the lining's small one; a failed
     /// particle releases exactly the stress it carried.
     pub fn change_topology(&mut self, apply: impl FnOnce(&mut Model)) {
-        let before = self.model.particles.clone();
+        let before = Before::of(&self.model.particles);
         apply(&mut self.model);
         let (changed, born) = self.changes_from(&before);
         self.last_change = (!born).then_some(changed);
@@ -903,7 +908,7 @@ impl Simulation {
 
     /// The particles whose phase, group, stress or crack differ from `before`, and whether
     /// one of them was born (became solid).
-    fn changes_from(&self, before: &Particles) -> (Vec<bool>, bool) {
+    fn changes_from(&self, before: &Before) -> (Vec<bool>, bool) {
         let p = &self.model.particles;
         let changed = (0..p.len())
             .map(|i| {
@@ -922,7 +927,7 @@ impl Simulation {
     /// with `near` (inner, outer as [`Simulation::evaluate_rows`]) on a rebased state whose
     /// kernels stay, only the cut pairs of the outer particles and the carried force of the
     /// inner ones.
-    fn changed_topology(&mut self, before: &Particles, near: Option<(&[bool], &[bool])>) {
+    fn changed_topology(&mut self, before: &Before, near: Option<(&[bool], &[bool])>) {
         let (old_phase, old_stress) = (&before.phase, &before.stress);
         let p = &mut self.model.particles;
         let new_stress = p.stress.clone();
@@ -938,7 +943,7 @@ impl Simulation {
                 self.compute_pair_kernel();
                 self.displacement.fill([0.0; 2]);
             }
-            Some((_, around)) => self.pair_crack = self.cut_pairs(Some(around)),
+            Some((_, around)) => self.pair_crack = Arc::new(self.cut_pairs(Some(around))),
         }
         let carried = |i: usize| near.is_none_or(|(inner, _)| inner[i]);
         for (_, c) in self.carried_force.iter_mut().enumerate().filter(|(i, _)| carried(*i)) {
@@ -993,7 +998,7 @@ impl Simulation {
             self.evaluate();
             return vec![true; n];
         }
-        let before = self.model.particles.clone();
+        let before = Before::of(&self.model.particles);
         apply(&mut self.model);
         let (mut changed, born) = self.changes_from(&before);
         if born {
@@ -1014,15 +1019,19 @@ impl Simulation {
         changed
     }
 
-    /// The flagged particles and their neighbours (a ghost neighbour counts as its source).
+    /// The flagged particles and the particles they are neighbours of (a ghost neighbour
+    /// counts as its source): at the cost of the flagged ones' lists.
     fn with_neighbours(&self, flagged: &[bool]) -> Vec<bool> {
         let n = flagged.len();
         let ghosts = &self.model.ghosts;
-        let is_flagged = |j: usize| if j < n { flagged[j] } else { ghosts[j - n].source.is_some_and(|s| flagged[s]) };
-        (0..n)
-            .into_par_iter()
-            .map(|i| flagged[i] || self.neighbours.of(i).iter().any(|&j| is_flagged(j as usize)))
-            .collect()
+        let seen_by = self
+            .seen_by
+            .get_or_init(|| self.neighbours.seen_by(n, |j| if j < n { Some(j) } else { ghosts[j - n].source }));
+        let mut out = flagged.to_vec();
+        for s in (0..n).filter(|&s| flagged[s]) {
+            seen_by.of(s).iter().for_each(|&i| out[i as usize] = true);
+        }
+        out
     }
 
     /// Where a material was born beside another (`old_phase`, `old_stress`: before the change),
@@ -1225,6 +1234,26 @@ impl Simulation {
             .fold(f64::INFINITY, f64::min);
         let d = self.model.scene.domain;
         std::f64::consts::PI * cs / d.width.max(d.height)
+    }
+}
+
+/// What a topology change is read against: the particles' phase, group, stress and crack
+/// before it ([`Simulation::change_topology`]).
+struct Before {
+    phase: Vec<Phase>,
+    group: Vec<Group>,
+    stress: Vec<Stress>,
+    crack_normal: Vec<[f64; 2]>,
+}
+
+impl Before {
+    fn of(p: &Particles) -> Before {
+        Before {
+            phase: p.phase.clone(),
+            group: p.group.clone(),
+            stress: p.stress.clone(),
+            crack_normal: p.crack_normal.clone(),
+        }
     }
 }
 

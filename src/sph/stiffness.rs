@@ -21,6 +21,7 @@ use super::gradient::point_correction;
 use super::interface::InterfaceStrain;
 use super::neighbours::NeighbourList;
 use super::particles::{Phase, PointState};
+use super::rows;
 use super::tensor2::{Mat2, apply};
 
 /// A 2×2 block: `block[a][c]` couples force component a of the row particle with
@@ -393,154 +394,151 @@ impl StiffnessInput<'_> {
 pub fn assemble(input: &StiffnessInput) -> Stiffness {
     let n = input.particles();
     let ghosts = input.ghosts;
-    let needed = input.needed();
-    let computes = |i: usize| input.solid(i) && needed.as_ref().is_none_or(|m| m[i]);
-    let wanted = |i: usize| input.solid(i) && input.rows.is_none_or(|m| m[i]);
-    let (velocity_gradient, position_gradient): (Vec<Row<Block>>, Vec<Row<Block>>) = (0..n)
-        .into_par_iter()
-        .map_init(
-            || Accumulator::new(n),
-            |acc, i| if computes(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
-        )
-        .unzip();
-    let stress: Vec<Row<[[f64; 2]; 3]>> = (0..n)
-        .into_par_iter()
-        .map(|i| if computes(i) { input.stress_row(i, &velocity_gradient[i]) } else { Vec::new() })
-        .collect();
+    // the rows the wanted ones read (None: all), each pass over them only
+    let needed = input.needed().map(|m| rows::listed(&m));
+    let needed = needed.as_deref();
+    let (velocity_gradient, position_gradient): (Vec<Row<Block>>, Vec<Row<Block>>) = rows::map_init(
+        n,
+        needed,
+        || Accumulator::new(n),
+        |acc, i| if input.solid(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
+    )
+    .into_iter()
+    .unzip();
+    let velocity_gradient = rows::spread(n, needed, velocity_gradient, Vec::new());
+    let position_gradient = rows::spread(n, needed, position_gradient, Vec::new());
+    let stress: Vec<Row<[[f64; 2]; 3]>> =
+        rows::map(n, needed, |i| if input.solid(i) { input.stress_row(i, &velocity_gradient[i]) } else { Vec::new() });
+    let stress = rows::spread(n, needed, stress, Vec::new());
     let hourglass: Vec<(Row<[f64; 2]>, Row<Block>)> = if input.hourglass > 0.0 {
-        (0..n)
-            .into_par_iter()
-            .map_init(
-                || Accumulator::new(n),
-                |acc, i| {
-                    if computes(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() }
-                },
-            )
-            .collect()
+        let terms = rows::map_init(
+            n,
+            needed,
+            || Accumulator::new(n),
+            |acc, i| if input.solid(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() },
+        );
+        rows::spread(n, needed, terms, Default::default())
     } else {
         vec![Default::default(); n]
     };
-    let own: Vec<(LoadRow, f64)> = (0..n)
-        .into_par_iter()
-        .map(|i| if computes(i) { input.own_carrier_row(i) } else { Default::default() })
-        .collect();
+    let own = rows::map(n, needed, |i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() });
+    let own: Vec<(LoadRow, f64)> = rows::spread(n, needed, own, Default::default());
     // second row: particles without carriers take their carrier-loaded neighbours' mean;
     // the flag says whether a carrier is within two rows (else the own stress balances)
-    let load: Vec<(LoadRow, bool)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if !computes(i) || own[i].1 > 0.0 {
-                return (own[i].0.clone(), true);
+    let load: Vec<(LoadRow, bool)> = rows::map(n, needed, |i| {
+        if !input.solid(i) || own[i].1 > 0.0 {
+            return (own[i].0.clone(), true);
+        }
+        let start = input.neighbours.offsets[i];
+        let (mut row, mut total) = (Vec::new(), 0.0);
+        for (k, &j) in input.neighbours.of(i).iter().enumerate() {
+            let j = j as usize;
+            if j >= n || own[j].1 <= 0.0 || !input.solid(j) {
+                continue;
             }
-            let start = input.neighbours.offsets[i];
-            let (mut row, mut total) = (Vec::new(), 0.0);
-            for (k, &j) in input.neighbours.of(i).iter().enumerate() {
-                let j = j as usize;
-                if j >= n || own[j].1 <= 0.0 || !input.solid(j) {
-                    continue;
-                }
-                // as the force pass's second row: a neighbour outside the support (W = 0) adds no
-                // load, so the row has entries only where the total weight is positive
-                let w = input.pair_kernel[start + k].1;
-                if w == 0.0 {
-                    continue;
-                }
-                total += w;
-                row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
+            // as the force pass's second row: a neighbour outside the support (W = 0) adds no
+            // load, so the row has entries only where the total weight is positive
+            let w = input.pair_kernel[start + k].1;
+            if w == 0.0 {
+                continue;
             }
-            row.iter_mut().for_each(|e| e.1 /= total);
-            (row, total > 0.0)
-        })
-        .collect();
-    let rows: Vec<Row<Block>> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || Accumulator::<Block>::new(n),
-            |acc, i| {
-                if !wanted(i) {
-                    return Vec::new();
-                }
-                let li = input.correction[i];
-                let vol_i = input.point_states[i].volume;
-                // ∂f_i/∂u_m, negated at the end
-                let add_stress = |acc: &mut Accumulator<Block>, row: &Row<[[f64; 2]; 3]>, v: [f64; 2], shear: f64| {
-                    for &(m, s) in row {
-                        let d = acc.at(m as usize);
-                        for c in 0..2 {
-                            d[0][c] += s[0][c] * v[0] + shear * s[2][c] * v[1];
-                            d[1][c] += shear * s[2][c] * v[0] + s[1][c] * v[1];
-                        }
-                    }
-                };
-                let add_hourglass =
-                    |acc: &mut Accumulator<Block>, row: &Row<Block>, v: [f64; 2], map: [[f64; 2]; 2]| {
-                        for &(m, h) in row {
-                            let d = acc.at(m as usize);
-                            for a in 0..2 {
-                                d[a][a] += map[a][0] * h[a][0] * v[0] + map[a][1] * h[a][1] * v[1];
-                            }
-                        }
-                    };
-                let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
-                for (pair, j) in input.solid_pairs(i) {
-                    let g = input.pair_kernel[pair].0;
-                    let lj = point_correction(input.correction, ghosts, j);
-                    let vv = vol_i * input.point_states[j].volume;
-                    let (a, b) = (apply(&li, g), apply(&lj, g));
-                    for k in 0..2 {
-                        own_sum[k] += vv * a[k];
-                        deficiency[k] += vv * (a[k] + b[k]);
-                    }
-                    let vb = [vv * b[0], vv * b[1]];
-                    let (source, velocity_sign, _) = point_source(ghosts, n, j);
-                    let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
-                    add_stress(acc, &stress[source], vb, shear);
-                    if input.hourglass > 0.0 && !input.compact {
-                        let mut map = [[1.0; 2]; 2];
-                        if j >= n {
-                            let (_, _, reflect) = point_source(ghosts, n, j);
-                            map = [0, 1].map(|a| [0, 1].map(|b| velocity_sign[a] * reflect[b]));
-                        }
-                        add_hourglass(acc, &hourglass[source].1, vb, map);
+            total += w;
+            row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
+        }
+        row.iter_mut().for_each(|e| e.1 /= total);
+        (row, total > 0.0)
+    });
+    // a row not computed has no carrier load of its own: its own stress balances
+    let load = rows::spread(n, needed, load, (Vec::new(), true));
+    let wanted = input.rows.map(rows::listed);
+    let wanted = wanted.as_deref();
+    let blocks_by_row: Vec<Row<Block>> = rows::map_init(
+        n,
+        wanted,
+        || Accumulator::<Block>::new(n),
+        |acc, i| {
+            if !input.solid(i) {
+                return Vec::new();
+            }
+            let li = input.correction[i];
+            let vol_i = input.point_states[i].volume;
+            // ∂f_i/∂u_m, negated at the end
+            let add_stress = |acc: &mut Accumulator<Block>, row: &Row<[[f64; 2]; 3]>, v: [f64; 2], shear: f64| {
+                for &(m, s) in row {
+                    let d = acc.at(m as usize);
+                    for c in 0..2 {
+                        d[0][c] += s[0][c] * v[0] + shear * s[2][c] * v[1];
+                        d[1][c] += shear * s[2][c] * v[0] + s[1][c] * v[1];
                     }
                 }
-                add_stress(acc, &stress[i], own_sum, 1.0);
-                if input.hourglass > 0.0 {
-                    add_hourglass(acc, &hourglass[i].1, own_sum, [[1.0; 2]; 2]);
-                    for &(m, d) in &hourglass[i].0 {
-                        let block = acc.at(m as usize);
-                        block[0][0] += d[0];
-                        block[1][1] += d[1];
+            };
+            let add_hourglass = |acc: &mut Accumulator<Block>, row: &Row<Block>, v: [f64; 2], map: [[f64; 2]; 2]| {
+                for &(m, h) in row {
+                    let d = acc.at(m as usize);
+                    for a in 0..2 {
+                        d[a][a] += map[a][0] * h[a][0] * v[0] + map[a][1] * h[a][1] * v[1];
                     }
                 }
-                let (load_row, carried) = &load[i];
-                if !carried && input.unsymmetric {
-                    // no carrier within two rows: f_i −= σ_i · d_i
-                    add_stress(acc, &stress[i], [-deficiency[0], -deficiency[1]], 1.0);
+            };
+            let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
+            for (pair, j) in input.solid_pairs(i) {
+                let g = input.pair_kernel[pair].0;
+                let lj = point_correction(input.correction, ghosts, j);
+                let vv = vol_i * input.point_states[j].volume;
+                let (a, b) = (apply(&li, g), apply(&lj, g));
+                for k in 0..2 {
+                    own_sum[k] += vv * a[k];
+                    deficiency[k] += vv * (a[k] + b[k]);
                 }
-                // carrier load f_i −= σ̃_i · d_i, σ̃_i moving with the traction ghosts' sources
-                for &(s, weight, comp) in load_row.iter().filter(|_| input.unsymmetric) {
-                    let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
-                    for &(m, st) in &stress[s as usize] {
-                        let d = acc.at(m as usize);
-                        for c in 0..2 {
-                            d[0][c] -= weight * st[comp][c] * direction[0];
-                            d[1][c] -= weight * st[comp][c] * direction[1];
-                        }
+                let vb = [vv * b[0], vv * b[1]];
+                let (source, velocity_sign, _) = point_source(ghosts, n, j);
+                let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
+                add_stress(acc, &stress[source], vb, shear);
+                if input.hourglass > 0.0 && !input.compact {
+                    let mut map = [[1.0; 2]; 2];
+                    if j >= n {
+                        let (_, _, reflect) = point_source(ghosts, n, j);
+                        map = [0, 1].map(|a| [0, 1].map(|b| velocity_sign[a] * reflect[b]));
+                    }
+                    add_hourglass(acc, &hourglass[source].1, vb, map);
+                }
+            }
+            add_stress(acc, &stress[i], own_sum, 1.0);
+            if input.hourglass > 0.0 {
+                add_hourglass(acc, &hourglass[i].1, own_sum, [[1.0; 2]; 2]);
+                for &(m, d) in &hourglass[i].0 {
+                    let block = acc.at(m as usize);
+                    block[0][0] += d[0];
+                    block[1][1] += d[1];
+                }
+            }
+            let (load_row, carried) = &load[i];
+            if !carried && input.unsymmetric {
+                // no carrier within two rows: f_i −= σ_i · d_i
+                add_stress(acc, &stress[i], [-deficiency[0], -deficiency[1]], 1.0);
+            }
+            // carrier load f_i −= σ̃_i · d_i, σ̃_i moving with the traction ghosts' sources
+            for &(s, weight, comp) in load_row.iter().filter(|_| input.unsymmetric) {
+                let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
+                for &(m, st) in &stress[s as usize] {
+                    let d = acc.at(m as usize);
+                    for c in 0..2 {
+                        d[0][c] -= weight * st[comp][c] * direction[0];
+                        d[1][c] -= weight * st[comp][c] * direction[1];
                     }
                 }
-                let mut row = acc.take();
-                for (_, b) in row.iter_mut() {
-                    *b = b.map(|r| r.map(|v| -v));
-                }
-                row
-            },
-        )
-        .collect();
+            }
+            let mut row = acc.take();
+            for (_, b) in row.iter_mut() {
+                *b = b.map(|r| r.map(|v| -v));
+            }
+            row
+        },
+    );
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0);
     let (mut columns, mut blocks) = (Vec::new(), Vec::new());
-    for row in rows {
+    for row in rows::spread(n, wanted, blocks_by_row, Vec::new()) {
         for (m, b) in row {
             columns.push(m);
             blocks.push(b);

@@ -4,10 +4,9 @@
 //! f_i = −σ̃_i · Σ_{j∈S_i} V_i V_j (L_i + L_j) ∇W_ij, which vanishes for a complete support
 //! and balances the internal force of a uniform stress with its tractions (patch test).
 
-use rayon::prelude::*;
-
 use crate::sph::neighbours::NeighbourList;
 use crate::sph::particles::Phase;
+use crate::sph::rows;
 use crate::sph::stress::Stress;
 
 /// Running kernel-weighted sum Σ W_ij σ_j over the carriers of one particle.
@@ -59,39 +58,34 @@ pub fn directional_water(xi: [f64; 2], xj: [f64; 2], carrier: &Stress) -> Stress
 /// row, where Σ (L_i + L_j) ∇W_ij ≠ 0 still) take the neighbours' kernel-weighted mean load;
 /// `own` holds every particle's own carrier load, `pair_kernel` the (∇W, W) of each pair.
 /// `None` for a solid with no carrier within two rows: it balances its deficiency with its
-/// own stress ([`balancing_stress`]), and for the particles outside `rows` (`None`: all).
+/// own stress ([`balancing_stress`]). One per particle of `rows`, in their order (of every
+/// particle with None).
 pub fn second_row(
     phase: &[Phase],
     neighbours: &NeighbourList,
     pair_kernel: &[([f64; 2], f64)],
     own: &[CarrierLoad],
-    rows: Option<&[bool]>,
+    rows: Option<&[usize]>,
 ) -> Vec<Option<Stress>> {
     let n = own.len();
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if rows.is_some_and(|rows| !rows[i]) {
-                return None;
+    rows::map(n, rows, |i| {
+        let CarrierLoad { mean, weight } = own[i];
+        if weight > 0.0 || phase[i] != Phase::Solid {
+            return Some(mean);
+        }
+        let (mut sum, mut wsum) = (Stress::ZERO, 0.0);
+        let start = neighbours.offsets[i];
+        for (k, &j) in neighbours.of(i).iter().enumerate() {
+            let j = j as usize;
+            if j >= n || own[j].weight <= 0.0 || phase[j] != Phase::Solid {
+                continue;
             }
-            let CarrierLoad { mean, weight } = own[i];
-            if weight > 0.0 || phase[i] != Phase::Solid {
-                return Some(mean);
-            }
-            let (mut sum, mut wsum) = (Stress::ZERO, 0.0);
-            let start = neighbours.offsets[i];
-            for (k, &j) in neighbours.of(i).iter().enumerate() {
-                let j = j as usize;
-                if j >= n || own[j].weight <= 0.0 || phase[j] != Phase::Solid {
-                    continue;
-                }
-                let w = pair_kernel[start + k].1;
-                sum = sum.add(own[j].mean.scale(w));
-                wsum += w;
-            }
-            (wsum > 0.0).then(|| sum.scale(1.0 / wsum))
-        })
-        .collect()
+            let w = pair_kernel[start + k].1;
+            sum = sum.add(own[j].mean.scale(w));
+            wsum += w;
+        }
+        (wsum > 0.0).then(|| sum.scale(1.0 / wsum))
+    })
 }
 
 /// The stress that balances particle i's deficiency vector: the carrier load σ̃_i where a

@@ -9,11 +9,10 @@
 //! H_i = −α/(2 V_i) Σ_j μ_ij c_ij e_ij ⊗ r_ji, which acts through ∇u_i like the stress does
 //! through ∇v_i (the force V_i V_j (H_i a + H_j b) per pair), so the stiffness stays symmetric.
 
-use rayon::prelude::*;
-
 use crate::sph::boundary::Ghost;
 use crate::sph::neighbours::NeighbourList;
 use crate::sph::particles::{Phase, PointState};
+use crate::sph::rows;
 use crate::sph::tensor2::{Mat2, ZERO, apply};
 
 /// Direct force and hourglass stress H of one particle.
@@ -123,8 +122,8 @@ pub struct HourglassInput<'a> {
     pub displacement_gradient: &'a [Mat2],
     /// Particles then ghosts as their neighbours see them (volumes).
     pub point_states: &'a [PointState],
-    /// The particles to compute (`None`: all); the others get zero terms.
-    pub rows: Option<&'a [bool]>,
+    /// The particles to compute, ascending (`None`: all); the others get zero terms.
+    pub rows: Option<&'a [usize]>,
 }
 
 /// Direct force and hourglass stress of every particle over its solid particle
@@ -138,31 +137,29 @@ pub fn particle_terms(input: &HourglassInput) -> Vec<HourglassTerms> {
     let (phase, nl) = (input.phase, input.neighbours);
     let n = phase.len();
     let (u, kp, grad) = (input.stage_displacement, input.kernel_points, input.displacement_gradient);
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if phase[i] != Phase::Solid || input.rows.is_some_and(|rows| !rows[i]) {
-                return ([0.0; 2], ZERO);
+    let terms = rows::map(n, input.rows, |i| {
+        if phase[i] != Phase::Solid {
+            return ([0.0; 2], ZERO);
+        }
+        let ui = u[i];
+        let vol_i = input.point_states[i].volume;
+        let mut sums = HourglassSums::default();
+        let start = nl.offsets[i];
+        for (k, &j) in nl.of(i).iter().enumerate() {
+            let j = j as usize;
+            let w = input.pair_kernel[start + k].1;
+            if j >= n || w == 0.0 || input.pair_crack[start + k] != 0 || phase[j] != Phase::Solid {
+                continue;
             }
-            let ui = u[i];
-            let vol_i = input.point_states[i].volume;
-            let mut sums = HourglassSums::default();
-            let start = nl.offsets[i];
-            for (k, &j) in nl.of(i).iter().enumerate() {
-                let j = j as usize;
-                let w = input.pair_kernel[start + k].1;
-                if j >= n || w == 0.0 || input.pair_crack[start + k] != 0 || phase[j] != Phase::Solid {
-                    continue;
-                }
-                let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
-                let e = mismatch(&grad[i], &grad[j], r, ui, u[j]);
-                let sm = input.shear_modulus;
-                let c = pair_coefficient(sm[i], sm[j], vol_i, input.point_states[j].volume, w, r);
-                sums.add(c, e, r);
-            }
-            sums.finish(alpha, vol_i)
-        })
-        .collect()
+            let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
+            let e = mismatch(&grad[i], &grad[j], r, ui, u[j]);
+            let sm = input.shear_modulus;
+            let c = pair_coefficient(sm[i], sm[j], vol_i, input.point_states[j].volume, w, r);
+            sums.add(c, e, r);
+        }
+        sums.finish(alpha, vol_i)
+    });
+    rows::spread(n, input.rows, terms, ([0.0; 2], ZERO))
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@ use super::boundary::Ghost;
 use super::gradient::point_correction;
 use super::neighbours::NeighbourList;
 use super::particles::{Particles, Phase, PointState};
+use super::rows;
 use super::stress::Stress;
 use super::tensor2::{Mat2, ZERO, apply};
 use hourglass::HourglassInput;
@@ -65,13 +66,14 @@ pub struct ForceInput<'a> {
     pub w_dx: f64,
     /// Hourglass control α (off when ≤ 0).
     pub hourglass: f64,
-    /// The particles whose force to compute and the particles within one neighbour of them
-    /// (`None`: all); the others get zero.
-    pub rows: Option<(&'a [bool], &'a [bool])>,
+    /// The particles whose force to compute and the particles within one neighbour of them,
+    /// ascending (`None`: all).
+    pub rows: Option<(&'a [usize], &'a [usize])>,
 }
 
-/// Force (N/m) and acceleration of every particle (zero for non-solids and the particles
-/// outside `rows`), before the removal of rigid modes.
+/// Force (N/m) and acceleration of each particle whose force `rows` asks for (of every
+/// particle with None), in their order (zero for non-solids), before the removal of rigid
+/// modes.
 pub fn compute(input: &ForceInput) -> Vec<([f64; 2], [f64; 2])> {
     let p = input.particles;
     let eps_as = input.artificial_stress;
@@ -98,68 +100,65 @@ pub fn compute(input: &ForceInput) -> Vec<([f64; 2], [f64; 2])> {
         rows: input.rows.map(|(_, around)| around),
     });
     let n = p.len();
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if p.phase[i] != Phase::Solid || input.rows.is_some_and(|(rows, _)| !rows[i]) {
-                return ([0.0; 2], [0.0; 2]);
+    rows::map(n, input.rows.map(|(inner, _)| inner), |i| {
+        if p.phase[i] != Phase::Solid {
+            return ([0.0; 2], [0.0; 2]);
+        }
+        let (mut direct, hi) = if hourglass.is_empty() { ([0.0; 2], ZERO) } else { hourglass[i] };
+        let xi = input.points[i];
+        let vi = p.velocity[i];
+        let si = p.stress[i];
+        let li = input.correction[i];
+        let vol_i = input.point_states[i].volume;
+        let ci = ((p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]) / p.density[i]).sqrt();
+        let mut f = [0.0; 2];
+        let mut deficiency = [0.0; 2];
+        let mut acc = [0.0; 2];
+        let start = input.neighbours.offsets[i];
+        for (k, &j) in input.neighbours.of(i).iter().enumerate() {
+            let j = j as usize;
+            let (g, w) = input.pair_kernel[start + k];
+            let pj = &input.point_states[j];
+            if w == 0.0 || input.pair_crack[start + k] != 0 || !pj.solid {
+                continue;
             }
-            let (mut direct, hi) = if hourglass.is_empty() { ([0.0; 2], ZERO) } else { hourglass[i] };
-            let xi = input.points[i];
-            let vi = p.velocity[i];
-            let si = p.stress[i];
-            let li = input.correction[i];
-            let vol_i = input.point_states[i].volume;
-            let ci = ((p.bulk_modulus[i] + 4.0 / 3.0 * p.shear_modulus[i]) / p.density[i]).sqrt();
-            let mut f = [0.0; 2];
-            let mut deficiency = [0.0; 2];
-            let mut acc = [0.0; 2];
-            let start = input.neighbours.offsets[i];
-            for (k, &j) in input.neighbours.of(i).iter().enumerate() {
-                let j = j as usize;
-                let (g, w) = input.pair_kernel[start + k];
-                let pj = &input.point_states[j];
-                if w == 0.0 || input.pair_crack[start + k] != 0 || !pj.solid {
-                    continue;
-                }
-                let xj = input.points[j];
-                let r = [xi[0] - xj[0], xi[1] - xj[1]];
-                let lj = point_correction(input.correction, input.ghosts, j);
-                let (a, b) = (apply(&li, g), apply(&lj, g));
-                let vv = vol_i * pj.volume;
-                let fi = internal::pair_force(vv, &si, a, &pj.stress, b);
-                f[0] += fi[0];
-                f[1] += fi[1];
-                if !hourglass.is_empty() {
-                    let hj = hourglass::point_stress(&hourglass, input.ghosts, j);
-                    let fh = hourglass::pair_force(vv, &hi, a, &hj, b);
-                    direct[0] += fh[0];
-                    direct[1] += fh[1];
-                }
-                let d = carrier_load::pair_deficiency(vv, a, b);
-                deficiency[0] += d[0];
-                deficiency[1] += d[1];
-                let m_j = pj.density * pj.volume;
-                if visc.is_on()
-                    && let Some(q) = visc.pair_acceleration(vi, pj.velocity, r, ci, p.density[i], pj.density, m_j, g)
-                {
-                    acc[0] -= q[0];
-                    acc[1] -= q[1];
-                }
-                if eps_as > 0.0 && j < n {
-                    let q = artificial_stress::pair_acceleration(m_j, w, input.w_dx, &artificial[i], &artificial[j], g);
-                    acc[0] += q[0];
-                    acc[1] += q[1];
-                }
+            let xj = input.points[j];
+            let r = [xi[0] - xj[0], xi[1] - xj[1]];
+            let lj = point_correction(input.correction, input.ghosts, j);
+            let (a, b) = (apply(&li, g), apply(&lj, g));
+            let vv = vol_i * pj.volume;
+            let fi = internal::pair_force(vv, &si, a, &pj.stress, b);
+            f[0] += fi[0];
+            f[1] += fi[1];
+            if !hourglass.is_empty() {
+                let hj = hourglass::point_stress(&hourglass, input.ghosts, j);
+                let fh = hourglass::pair_force(vv, &hi, a, &hj, b);
+                direct[0] += fh[0];
+                direct[1] += fh[1];
             }
-            let t = carrier_load::load_traction(&carrier_load::balancing_stress(&input.load[i], &si), deficiency);
-            let carried = input.carried_force[i];
-            f[0] += direct[0] + carried[0] - t[0];
-            f[1] += direct[1] + carried[1] - t[1];
-            let m_i = p.mass[i];
-            (f, [f[0] / m_i + acc[0], f[1] / m_i + acc[1]])
-        })
-        .collect()
+            let d = carrier_load::pair_deficiency(vv, a, b);
+            deficiency[0] += d[0];
+            deficiency[1] += d[1];
+            let m_j = pj.density * pj.volume;
+            if visc.is_on()
+                && let Some(q) = visc.pair_acceleration(vi, pj.velocity, r, ci, p.density[i], pj.density, m_j, g)
+            {
+                acc[0] -= q[0];
+                acc[1] -= q[1];
+            }
+            if eps_as > 0.0 && j < n {
+                let q = artificial_stress::pair_acceleration(m_j, w, input.w_dx, &artificial[i], &artificial[j], g);
+                acc[0] += q[0];
+                acc[1] += q[1];
+            }
+        }
+        let t = carrier_load::load_traction(&carrier_load::balancing_stress(&input.load[i], &si), deficiency);
+        let carried = input.carried_force[i];
+        f[0] += direct[0] + carried[0] - t[0];
+        f[1] += direct[1] + carried[1] - t[1];
+        let m_i = p.mass[i];
+        (f, [f[0] / m_i + acc[0], f[1] / m_i + acc[1]])
+    })
 }
 
 #[cfg(test)]
