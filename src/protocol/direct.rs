@@ -17,7 +17,8 @@
 //! change K in a few rows, a low-rank change that GMRES resolves in a few more iterations.
 //! A preconditioner's factor is kept in single precision (GMRES on K in double does the rest:
 //! the same iterations, the back-substitution — which streams the factor — in ~60 % of the
-//! time) and each linear solve stops at the residual the Newton target needs ([`FORCING`]).
+//! time) and each linear solve stops at the residual the Newton target needs
+//! ([`NEWTON_TARGET_FRACTION`]).
 //! The back-substitution runs on the elimination tree's subtrees at once
 //! ([`super::subtrees`]).
 //!
@@ -59,11 +60,18 @@ pub const ROUND_OFF_RESIDUAL: f64 = 1e-9;
 pub const LINEAR_TOLERANCE: f64 = 1e-6;
 /// The fraction of the Newton target ([`ROUND_OFF_RESIDUAL`]) to which a linear solve brings
 /// the residual: a GMRES solve stops at the looser of [`LINEAR_TOLERANCE`] and this absolute
-/// level, but reduces its right-hand side by this fraction at least (inexact Newton with a
+/// level, but reduces its right-hand side by [`FORCING`] at least (inexact Newton with a
 /// forcing term, Eisenstat & Walker 1996), so the iteration that starts near the target needs a
-/// few GMRES iterations instead of a full solve. Measured on the
-/// base condition's homogeneous fracturing run (60 m, dx 0.3 m): 419 → 333 GMRES iterations,
-/// the same failures at pressures that moved by 1e-10.
+/// few GMRES iterations instead of a full solve. Measured on the base condition's fracturing
+/// runs (60 m, dx 0.3 m): a tenth of the target took 419 → 333 GMRES iterations on the
+/// homogeneous run against 1e-6 of the right-hand side alone; 0.3 took 284 → 271
+/// (homogeneous) and 896 → 850 (Weibull m = 5) against a tenth, the Newton iterations the
+/// same, the same failures at pressures that moved by 1e-11; 0.6 added Newton iterations on
+/// the Weibull run (86 → 89).
+const NEWTON_TARGET_FRACTION: f64 = 0.3;
+/// The least reduction of its right-hand side a GMRES solve makes, whatever the Newton target:
+/// the residual also holds what the unknowns do not reach (the pinned components), which
+/// falls only as the rest is solved.
 const FORCING: f64 = 0.1;
 /// Neighbour hops around the particles a topology change changed within which the rows of K
 /// change ([`Factorised::updated`]): the force pass's reach of a change
@@ -792,8 +800,6 @@ impl Factorised {
         if b_norm == 0.0 {
             return (x, 0, true);
         }
-        // never looser than FORCING of the right-hand side: the residual also holds what the
-        // unknowns do not reach (the pinned components), which falls only as the rest is solved
         let tolerance = target.max(LINEAR_TOLERANCE * b_norm).min(FORCING * b_norm);
         let mut done = 0;
         let mut converged = false;
@@ -886,7 +892,7 @@ impl Factorised {
         let mut residual = norm(&force) / reference;
         let (mut iterations, mut linear_iterations, mut linear_residual, mut stalled) = (0, 0, 0.0, 0);
         let mut largest_increment = None;
-        let target = FORCING * ROUND_OFF_RESIDUAL * reference;
+        let target = NEWTON_TARGET_FRACTION * ROUND_OFF_RESIDUAL * reference;
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
             let (du, linear, gmres) = match self.increment(&force, target) {
                 Some(increment) => increment,
