@@ -744,6 +744,7 @@ mod tests {
             counts: Default::default(),
             curve: vec![(1.25e6, 1), (1.6e6, 30)],
             stopped_by: "failed through".into(),
+            patch_trials: Default::default(),
         }
     }
 

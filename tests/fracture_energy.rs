@@ -275,7 +275,7 @@ fn a_trial_predicts_the_displacement_after_its_failure() {
     let front: Vec<usize> = (0..n).filter(|&i| energy::front(&sim)[i]).collect();
     let mut worst: f64 = 0.0;
     for &c in front.iter().step_by(front.len().div_ceil(6)) {
-        let (_, prediction) = energy::release_rate_now(&base, pressure, c).unwrap();
+        let (_, prediction, _) = energy::release_rate_now(&base, pressure, c, None).unwrap();
         let mut whole = sim.clone();
         whole.change_topology(fail_wet(c, pressure));
         whole.continue_stage();
@@ -288,4 +288,28 @@ fn a_trial_predicts_the_displacement_after_its_failure() {
         worst = worst.max(ratio);
     }
     assert!(worst < 0.35, "the prediction left {worst:.3} of the release's force");
+}
+
+/// A candidate tried again (the next settle round or event search) solves its patches with the
+/// LUs kept from its trial before, refined on its new stiffness (`energy::KeptPatches`); only
+/// the trials whose results are taken keep theirs, so the run is the same on one and two
+/// threads. On the 30 m lined tunnel with its Weibull lining (m = 5, seed 1), to the 10th
+/// failure (damage at several places, so most candidates are tried again with their patches
+/// unchanged): measured 131 of 181 patch trials with kept LUs, the same result and stresses
+/// on both thread counts to the bit.
+#[test]
+fn kept_patch_lus_give_the_same_run_on_one_and_two_threads() {
+    let on = |threads: usize| {
+        let mut o = common::HOMOGENEOUS_LINING_30M.to_vec();
+        o.retain(|s| !s.starts_with("fracture.max_failed") && !s.starts_with("materials.lining.weibull_shape"));
+        o.push("fracture.max_failed=10");
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run("lined-tunnel-fracture", &o))
+    };
+    let (one, two) = (on(1), on(2));
+    let trials = two.1.patch_trials;
+    println!("{} failures, patch trials {trials:?}", two.1.failures.len());
+    assert!(trials.refined > 0, "no trial used kept LUs: {trials:?}");
+    assert_eq!(one.1, two.1, "the fracture results differ on one and two threads");
+    assert_eq!(one.0.model.particles.stress, two.0.model.particles.stress, "1 and 2 threads differ");
 }

@@ -25,6 +25,8 @@
 //! exactly, and the pressure at which a candidate's release reaches G_F needs no more solves.
 
 use std::borrow::Cow;
+use std::collections::HashMap;
+use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
@@ -32,6 +34,7 @@ use faer::linalg::lu::partial_pivoting::solve::{solve_in_place_scratch, solve_in
 use faer::perm::PermRef;
 use faer::{Conj, Mat, Par};
 use rayon::prelude::*;
+use serde::Serialize;
 
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
 use super::pressurization::{Criterion, Event, Failing, apply_failures, apply_failures_near, with_debris};
@@ -162,9 +165,76 @@ enum Solver {
     Model(Option<Box<Factorised>>),
     /// On the patches of particles within R/2 and R spacings of the candidate (R =
     /// `fracture.release_radius`), the rest held, extrapolated to an unbounded patch; the LUs
-    /// shared by the trials of one failure.
-    Patches { radius: f64, factors: Option<Box<[Patch; 2]>> },
+    /// shared by the trials of one failure, and those `kept` from the candidate's trial before.
+    Patches { radius: f64, kept: Option<PatchFactors>, patches: Option<Box<Patches>> },
 }
+
+/// The LUs of a candidate's inner and outer patch, kept for its next trial ([`KeptPatches`]).
+#[derive(Clone)]
+pub struct PatchFactors(Arc<[Patch; 2]>);
+
+/// The patch LUs of the candidates tried in the last two calls (a settle round's or an
+/// event search's trials), by candidate. The next trial of a candidate whose patches hold
+/// the same particles solves with them by iterative refinement on its own K' instead of
+/// factorising again ([`Patch::refined`]): between the trials of a candidate the failures
+/// elsewhere and the moved kernel configuration change K' only a little.
+#[derive(Default)]
+pub struct KeptPatches {
+    factors: HashMap<usize, (PatchFactors, u64)>,
+    call: u64,
+    /// How the trials so far were solved.
+    pub trials: PatchTrials,
+}
+
+/// How the trial failures on patches were solved.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct PatchTrials {
+    /// Trials whose patch LUs were factorised.
+    pub factorised: usize,
+    /// Trials solved with the LUs kept from the candidate's trial before.
+    pub refined: usize,
+}
+
+impl KeptPatches {
+    /// Starts a call on `state`: what was kept two calls ago and not used since goes, and so
+    /// do the LUs of patches on a particle that has failed since (they cannot hold the same
+    /// particles again).
+    pub fn next_call(&mut self, state: &Simulation) {
+        self.call += 1;
+        let (call, phase) = (self.call, &state.model.particles.phase);
+        self.factors.retain(|_, (f, kept)| *kept + 2 > call && f.0[1].on_solids(phase));
+    }
+
+    /// The LUs kept for candidate c.
+    pub fn get(&self, c: usize) -> Option<PatchFactors> {
+        self.factors.get(&c).map(|(f, _)| f.clone())
+    }
+
+    /// Keeps the LUs of candidate c's trial (none: a trial on the whole model) and counts
+    /// whether they were factorised for it or kept from before.
+    pub fn keep(&mut self, c: usize, factors: Option<PatchFactors>) {
+        let Some(f) = factors else {
+            self.factors.remove(&c);
+            return;
+        };
+        match self.factors.get(&c) {
+            Some((kept, _)) if Arc::ptr_eq(&kept.0, &f.0) => self.trials.refined += 1,
+            _ => self.trials.factorised += 1,
+        }
+        self.factors.insert(c, (f, self.call));
+    }
+}
+
+/// The most refinement steps a solve with kept LUs takes before they are factorised again.
+/// Each step reduces the residual by about the relative change of K' since the LUs were
+/// made: on the base condition's Weibull run (dx 0.3 m) 2.7e-5 → 7e-10 → 3e-14, two steps.
+const MAX_REFINEMENTS: usize = 3;
+/// The least reduction of the residual a refinement step must make (else K' changed too much
+/// since the LUs, a failure near the patch: they are factorised again).
+const REFINEMENT_CONTRACTION: f64 = 1e-2;
+/// Relative residual ‖r − K'Δu‖/‖r‖ at which a refined solve stops: a solve by the LU of K'
+/// itself leaves 2–4e-14 on the base condition's patches (measured, dx 0.3 m).
+const REFINED_RESIDUAL: f64 = 1e-13;
 
 /// The linear stiffness of a patch around a candidate, its outside held fixed, as a dense
 /// LU with partial pivoting: a patch couples each of its ~10³ unknowns to a fifth of the
@@ -178,12 +248,29 @@ struct Patch {
     row_perm_inverse: Vec<usize>,
 }
 
-impl Patch {
-    /// K' of the trial `sim` on the solids within R/2 and R (`radius`) + ½ spacings of particle
-    /// c (no lattice particle on the circle, so mirror-image patches are mirror images), from
-    /// one evaluation of the outer patch's rows, LU-factorised; None where the outer is every
-    /// solid (nothing would hold it).
-    fn pair(sim: &Simulation, c: usize, radius: f64) -> Result<Option<[Patch; 2]>, SolverError> {
+/// A trial's two patches: K' on the outer patch's rows and the LUs of the inner and the outer
+/// patch, factorised from it (`fresh`) or kept from the candidate's trial before.
+struct Patches {
+    c: usize,
+    radius: f64,
+    rows: [Vec<bool>; 2],
+    stiffness: Stiffness,
+    factors: PatchFactors,
+    fresh: bool,
+}
+
+impl Patches {
+    /// The patches of the trial `sim` on the solids within R/2 and R (`radius`) + ½ spacings
+    /// of particle c (no lattice particle on the circle, so mirror-image patches are mirror
+    /// images), K' from one evaluation of the outer patch's rows; the LUs `kept` where they
+    /// hold the same particles, else factorised; None where the outer is every solid (nothing
+    /// would hold it).
+    fn new(
+        sim: &Simulation,
+        c: usize,
+        radius: f64,
+        kept: Option<PatchFactors>,
+    ) -> Result<Option<Patches>, SolverError> {
         let p = &sim.model.particles;
         let centre = p.reference[c];
         let within = |r: f64| -> Vec<bool> {
@@ -199,11 +286,48 @@ impl Patch {
         if (0..p.len()).all(|i| outer[i] || p.phase[i] != Phase::Solid) {
             return Ok(None);
         }
-        let stiffness = sim.stiffness_rows(&outer);
-        let factor = |rows: &[bool], r: f64| Patch::new(&stiffness, rows, c, r, centre);
-        Ok(Some([factor(&within(0.5 * radius), 0.5 * radius)?, factor(&outer, radius)?]))
+        let rows = [within(0.5 * radius), outer];
+        let stiffness = sim.stiffness_rows(&rows[1]);
+        let same = |f: &PatchFactors| f.0.iter().zip(&rows).all(|(patch, rows)| patch.holds(rows));
+        let (factors, fresh) = match kept.filter(same) {
+            Some(kept) => (kept, false),
+            None => (Patches::factorise(&stiffness, &rows, c, radius, centre)?, true),
+        };
+        Ok(Some(Patches { c, radius, rows, stiffness, factors, fresh }))
     }
 
+    /// The LUs of the inner and the outer patch's K'.
+    fn factorise(
+        stiffness: &Stiffness,
+        rows: &[Vec<bool>; 2],
+        c: usize,
+        radius: f64,
+        centre: [f64; 2],
+    ) -> Result<PatchFactors, SolverError> {
+        let inner = Patch::new(stiffness, &rows[0], c, 0.5 * radius, centre)?;
+        Ok(PatchFactors(Arc::new([inner, Patch::new(stiffness, &rows[1], c, radius, centre)?])))
+    }
+
+    /// Δu = K'⁻¹ r on the inner and the outer patch: by the kept LUs refined on K', or by LUs
+    /// of this K' where they are fresh or the refinement does not converge ([`Patch::refined`]).
+    fn solve(&mut self, sim: &Simulation, release: &[[f64; 2]]) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
+        if !self.fresh {
+            let [inner, outer] = &*self.factors.0;
+            if let (Some(near), Some(far)) =
+                (inner.refined(&self.stiffness, release), outer.refined(&self.stiffness, release))
+            {
+                return Ok([near, far]);
+            }
+            let centre = sim.model.particles.reference[self.c];
+            self.factors = Patches::factorise(&self.stiffness, &self.rows, self.c, self.radius, centre)?;
+            self.fresh = true;
+        }
+        let [inner, outer] = &*self.factors.0;
+        Ok([inner.solve(release), outer.solve(release)])
+    }
+}
+
+impl Patch {
     /// The LU of `stiffness` on the particles `rows` (the patch of `radius` spacings about
     /// particle c at `centre`).
     fn new(
@@ -255,6 +379,16 @@ impl Patch {
         Ok(Patch { unknown, lu, row_perm, row_perm_inverse })
     }
 
+    /// Whether the patch is on the particles `rows` (then its unknowns are numbered alike).
+    fn holds(&self, rows: &[bool]) -> bool {
+        self.unknown.len() == rows.len() && self.unknown.iter().zip(rows).all(|(u, &r)| (u[0] != usize::MAX) == r)
+    }
+
+    /// Whether every particle of the patch is a solid in `phase`.
+    fn on_solids(&self, phase: &[Phase]) -> bool {
+        self.unknown.iter().zip(phase).all(|(u, &ph)| u[0] == usize::MAX || ph == Phase::Solid)
+    }
+
     /// Δu = K'⁻¹ r on the patch, zero outside.
     fn solve(&self, release: &[[f64; 2]]) -> Vec<[f64; 2]> {
         let unknowns = self.lu.nrows();
@@ -278,35 +412,80 @@ impl Patch {
         );
         self.unknown.iter().map(|idx| idx.map(|k| if k == usize::MAX { 0.0 } else { rhs[(k, 0)] })).collect()
     }
+
+    /// Δu = K'⁻¹ r on the patch for the K' of `stiffness` (its rows on the patch), by iterative
+    /// refinement with this LU of an earlier K': Δu ← Δu + LU⁻¹ (r − K'Δu) until the residual
+    /// is [`REFINED_RESIDUAL`] of r; None where a step reduces it less than
+    /// [`REFINEMENT_CONTRACTION`] or [`MAX_REFINEMENTS`] steps do not reach it.
+    fn refined(&self, stiffness: &Stiffness, release: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
+        let on: Vec<usize> = (0..self.unknown.len()).filter(|&i| self.unknown[i][0] != usize::MAX).collect();
+        let norm = |v: &[[f64; 2]]| on.iter().map(|&i| v[i][0] * v[i][0] + v[i][1] * v[i][1]).sum::<f64>().sqrt();
+        let mut last = norm(release);
+        let target = REFINED_RESIDUAL * last;
+        let mut du = self.solve(release);
+        for step in 0..=MAX_REFINEMENTS {
+            let mut residual = vec![[0.0; 2]; release.len()];
+            for &i in &on {
+                let mut r = release[i];
+                for (m, b) in stiffness.row(i).filter(|(m, _)| self.unknown[*m][0] != usize::MAX) {
+                    for (a, ra) in r.iter_mut().enumerate() {
+                        *ra -= b[a][0] * du[m][0] + b[a][1] * du[m][1];
+                    }
+                }
+                residual[i] = r;
+            }
+            let left = norm(&residual);
+            if left <= target {
+                return Some(du);
+            }
+            if step == MAX_REFINEMENTS || left > REFINEMENT_CONTRACTION * last {
+                return None;
+            }
+            last = left;
+            for (u, d) in du.iter_mut().zip(self.solve(&residual)) {
+                *u = [u[0] + d[0], u[1] + d[1]];
+            }
+        }
+        None
+    }
 }
 
 impl Solver {
-    fn new(radius: f64) -> Solver {
-        if radius > 0.0 { Solver::Patches { radius, factors: None } } else { Solver::Model(None) }
+    fn new(radius: f64, kept: Option<PatchFactors>) -> Solver {
+        if radius > 0.0 { Solver::Patches { radius, kept, patches: None } } else { Solver::Model(None) }
     }
 
     /// Δu of `trial` (candidate c) for its release, and the displacement field, factorising
-    /// on the first trial of a failure. On patches: held at distance R, the release ½ rᵀΔu
-    /// falls short of the whole model's by an amount that falls like 1/R (measured on the crack
-    /// block: 0.47/R of its pressure in spacings, README 'Fracture energy'), so Δu = 2 Δu_R −
-    /// Δu_{R/2} (Richardson) removes it; the field is Δu_R (the extrapolation jumps at R/2).
+    /// (or taking up the kept LUs) on the first trial of a failure. On patches: held at
+    /// distance R, the release ½ rᵀΔu falls short of the whole model's by an amount that falls
+    /// like 1/R (measured on the crack block: 0.47/R of its pressure in spacings, README
+    /// 'Fracture energy'), so Δu = 2 Δu_R − Δu_{R/2} (Richardson) removes it; the field is
+    /// Δu_R (the extrapolation jumps at R/2).
     fn displacement(&mut self, trial: &mut Trial, c: usize) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
         match self {
-            Solver::Patches { radius, factors } => {
-                if factors.is_none() {
-                    let Some(pair) = Patch::pair(&trial.sim, c, *radius)? else {
+            Solver::Patches { radius, kept, patches } => {
+                if patches.is_none() {
+                    let Some(new) = Patches::new(&trial.sim, c, *radius, kept.take())? else {
                         // a model smaller than the patch: solved whole
                         *self = Solver::Model(None);
                         return self.displacement(trial, c);
                     };
-                    *factors = Some(Box::new(pair));
+                    *patches = Some(Box::new(new));
                 }
-                let [inner, outer] = &**factors.as_ref().expect("factorised above");
-                let (near, far) = (inner.solve(&trial.release), outer.solve(&trial.release));
+                let patches = patches.as_mut().expect("made above");
+                let [near, far] = patches.solve(&trial.sim, &trial.release)?;
                 let extrapolated = near.iter().zip(&far).map(|(n, f)| [2.0 * f[0] - n[0], 2.0 * f[1] - n[1]]).collect();
                 Ok([extrapolated, far])
             }
             Solver::Model(factorised) => solve_model(trial, c, factorised).map(|du| [du.clone(), du]),
+        }
+    }
+
+    /// The patch LUs to keep for the candidate's next trial.
+    fn factors(self) -> Option<PatchFactors> {
+        match self {
+            Solver::Patches { patches, .. } => patches.map(|p| p.factors),
+            Solver::Model(_) => None,
         }
     }
 }
@@ -406,15 +585,17 @@ fn sparse(du: &[[f64; 2]]) -> Prediction {
 
 /// G(q) of failing particle c from its trial failures on the equilibrium states `at` (water
 /// pressure `from`) and `probe` (pressure `to`) of the same topology, each given as its
-/// [`trial_base`]: one factorisation, two solves (see the module docs).
+/// [`trial_base`]: one factorisation, two solves (see the module docs); with the LUs `kept`
+/// from the candidate's trial before, and those to keep for its next.
 pub fn release_rate(
     at: &Simulation,
     probe: &Simulation,
     from: f64,
     to: f64,
     c: usize,
-) -> Result<ReleaseRate, SolverError> {
-    let mut solve = Solver::new(release_radius(at));
+    kept: Option<PatchFactors>,
+) -> Result<(ReleaseRate, Option<PatchFactors>), SolverError> {
+    let mut solve = Solver::new(release_radius(at), kept);
     let mut a = fail_on_copy(at, c, from);
     let mut b = fail_on_copy(probe, c, to);
     let [du_a, field_a] = solve.displacement(&mut a, c)?;
@@ -433,16 +614,24 @@ pub fn release_rate(
         .filter(|&i| field_a[i] != [0.0; 2] || field_b[i] != [0.0; 2])
         .map(|i| (i, field_a[i], [field_b[i][0] - field_a[i][0], field_b[i][1] - field_a[i][1]]))
         .collect();
-    Ok(ReleaseRate { from, to, coefficients, displacement })
+    Ok((ReleaseRate { from, to, coefficients, displacement }, solve.factors()))
 }
 
 /// G (J/m²) of failing particle c at the equilibrium state whose [`trial_base`] is `state`
-/// (water pressure `pressure`), with the displacement of its release.
-pub fn release_rate_now(state: &Simulation, pressure: f64, c: usize) -> Result<(f64, Prediction), SolverError> {
+/// (water pressure `pressure`), with the displacement of its release; with the LUs `kept`
+/// from the candidate's trial before, and those to keep for its next.
+pub fn release_rate_now(
+    state: &Simulation,
+    pressure: f64,
+    c: usize,
+    kept: Option<PatchFactors>,
+) -> Result<(f64, Prediction, Option<PatchFactors>), SolverError> {
     let mut trial = fail_on_copy(state, c, pressure);
-    let [du, field] = Solver::new(release_radius(state)).displacement(&mut trial, c)?;
+    let mut solve = Solver::new(release_radius(state), kept);
+    let [du, field] = solve.displacement(&mut trial, c)?;
     let u = stored(state, &trial.failed, |_, s| *s);
-    Ok(((0.5 * dot(&trial.release, &du) + u) / state.model.particles.volume[c].sqrt(), sparse(&field)))
+    let g = (0.5 * dot(&trial.release, &du) + u) / state.model.particles.volume[c].sqrt();
+    Ok((g, sparse(&field), solve.factors()))
 }
 
 fn release_radius(sim: &Simulation) -> f64 {
@@ -453,33 +642,40 @@ fn release_radius(sim: &Simulation) -> f64 {
 /// index ≥ 1) meet the strength criterion; those away from fronts fail by it, a front particle
 /// only when its release reaches its G_F as well (recorded as governed by the energy: at one
 /// pressure it is the condition that came last). Returns the failures with their criticality
-/// (the failure index, or G/G_F at a front) and, at a front, the displacement of the release.
+/// (the failure index, or G/G_F at a front) and, at a front, the displacement of the release;
+/// the trials' patch LUs are taken from and kept in `kept`.
 pub fn coupled(
     state: &Simulation,
     pressure: f64,
     violators: Vec<(usize, FailureMode, f64)>,
+    kept: &mut KeptPatches,
 ) -> Result<Vec<Event>, SolverError> {
     let front = front(state);
     // the trials are independent: a few at a time, one per thread (each holds a copy of the
-    // model), their results taken in the violators' order whatever the threads
-    let at_front: Vec<usize> = violators.iter().map(|v| v.0).filter(|&i| front[i]).collect();
+    // model), their results taken in the violators' order whatever the threads and the order
+    // they ran in
+    let mut at_front: Vec<usize> = violators.iter().map(|v| v.0).filter(|&i| front[i]).collect();
     let base = if at_front.is_empty() { Cow::Borrowed(state) } else { trial_base(state) };
-    let mut rates = Vec::with_capacity(at_front.len());
+    let mut rates = HashMap::with_capacity(at_front.len());
+    kept.next_call(state);
+    // those with kept LUs first, so that the trials of a few at a time take about as long
+    at_front.sort_by_key(|&i| kept.get(i).is_none());
     for chunk in at_front.chunks(rayon::current_num_threads().max(1)) {
-        let chunk_rates: Vec<Result<(f64, Prediction), SolverError>> =
-            chunk.par_iter().map(|&i| release_rate_now(&base, pressure, i)).collect();
-        for rate in chunk_rates {
-            rates.push(rate?);
+        let chunk_rates: Vec<_> =
+            chunk.par_iter().map(|&i| release_rate_now(&base, pressure, i, kept.get(i))).collect();
+        for (&i, rate) in chunk.iter().zip(chunk_rates) {
+            let (g, displacement, factors) = rate?;
+            kept.keep(i, factors);
+            rates.insert(i, (g, displacement));
         }
     }
-    let mut rates = rates.into_iter();
     let mut out = Vec::new();
     for (i, mode, index) in violators {
         if !front[i] {
             out.push((Failing::by_strength(i, mode), index, None));
             continue;
         }
-        let (g, displacement) = rates.next().expect("a release rate per front violator");
+        let (g, displacement) = rates.remove(&i).expect("a release rate per front violator");
         let g_f = fracture_energy(state, i);
         if g >= g_f {
             let failing = Failing { particle: i, mode, criterion: Criterion::Energy, release_rate: Some(g) };
@@ -515,5 +711,48 @@ mod tests {
         assert_eq!(g.at(3e6), 10.0 + 8.0 + 8.0);
         let g = ReleaseRate { displacement: vec![(3, [1.0, 2.0], [0.5, -1.0])], ..g };
         assert_eq!(g.displacement_at(1.5e6), vec![(3, [1.25, 1.5])]);
+    }
+
+    /// A chain of n particles, each tied to the next by a spring of stiffness k in x and y,
+    /// the first to the ground, with a small unsymmetric coupling (as traction edges make).
+    fn chain(n: usize, k: f64, skew: f64) -> Stiffness {
+        let (mut offsets, mut columns, mut blocks) = (vec![0], Vec::new(), Vec::new());
+        for i in 0..n {
+            let mut row = vec![(i, [[2.0 * k, skew], [0.0, 2.0 * k]])];
+            if i > 0 {
+                row.push((i - 1, [[-k, 0.0], [0.0, -k]]));
+            }
+            if i + 1 < n {
+                row.push((i + 1, [[-k, 0.0], [0.0, -k]]));
+            } else {
+                row[0].1 = [[k, skew], [0.0, k]];
+            }
+            row.sort_by_key(|r| r.0);
+            for (m, b) in row {
+                columns.push(m as u32);
+                blocks.push(b);
+            }
+            offsets.push(columns.len());
+        }
+        Stiffness { offsets, columns, blocks }
+    }
+
+    #[test]
+    fn kept_lus_refined_on_a_changed_stiffness_solve_it_to_round_off() {
+        let n = 12;
+        let rows = vec![true; n];
+        let release: Vec<[f64; 2]> = (0..n).map(|i| [(i as f64).sin(), (i as f64 * 0.7).cos()]).collect();
+        let kept = Patch::new(&chain(n, 1e9, 1e7), &rows, 0, 1.0, [0.0; 2]).unwrap();
+        assert!(kept.holds(&rows) && !kept.holds(&vec![false; n]));
+        // K' changed by 1e-5 relative (the kernel configuration moved): the same solution as
+        // K''s own LU, to round-off
+        let changed = chain(n, 1e9 * (1.0 + 1e-5), 1e7);
+        let fresh = Patch::new(&changed, &rows, 0, 1.0, [0.0; 2]).unwrap().solve(&release);
+        let refined = kept.refined(&changed, &release).expect("a small change converges");
+        let scale = fresh.iter().map(|u| u[0].hypot(u[1])).fold(0.0, f64::max);
+        let error = fresh.iter().zip(&refined).map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+        assert!(error <= 1e-12 * scale, "refined differs from the fresh LU's solve by {error:e} of {scale:e}");
+        // K' changed by a tenth: the kept LUs are given up
+        assert!(kept.refined(&chain(n, 1.1e9, 1e7), &release).is_none());
     }
 }

@@ -88,6 +88,10 @@ pub struct FractureResult {
     pub curve: Vec<(f64, usize)>,
     /// Why the pressurization stopped.
     pub stopped_by: String,
+    /// Trial failures at crack fronts solved on patches (`fracture.growth = "energy"`):
+    /// with their LUs factorised, and with the LUs kept from the candidate's trial before
+    /// (refined on the new stiffness, [`energy::KeptPatches`]).
+    pub patch_trials: energy::PatchTrials,
 }
 
 /// Relative tolerance within which failures count as simultaneous (event pressures, failure
@@ -155,6 +159,7 @@ fn energy_events(
     probe_pressure: f64,
     p_max: f64,
     by_strength: Vec<(Failing, f64)>,
+    kept: &mut energy::KeptPatches,
 ) -> Result<Vec<Event>, SolverError> {
     let front = energy::front(at_p);
     let (mut candidates, away): (Vec<_>, Vec<_>) = by_strength.into_iter().partition(|e| front[e.0.particle]);
@@ -162,6 +167,7 @@ fn energy_events(
     let mut events: Vec<Event> = away.into_iter().map(|(failing, q)| (failing, q, None)).collect();
     let mut earliest = events.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
     let mut bases = None;
+    kept.next_call(at_p);
     // the trials run a few at a time, one per thread; their results are taken in order as if
     // one by one, so a trial past the stop changes nothing
     for chunk in candidates.chunks(rayon::current_num_threads().max(1)) {
@@ -169,15 +175,19 @@ fn energy_events(
             break;
         }
         let (at_base, probe_base) = bases.get_or_insert_with(|| (energy::trial_base(at_p), energy::trial_base(probe)));
-        let rates: Vec<Result<energy::ReleaseRate, SolverError>> = chunk
+        let rates: Vec<_> = chunk
             .par_iter()
-            .map(|(failing, _)| energy::release_rate(at_base, probe_base, p, probe_pressure, failing.particle))
+            .map(|(failing, _)| {
+                let c = failing.particle;
+                energy::release_rate(at_base, probe_base, p, probe_pressure, c, kept.get(c))
+            })
             .collect();
         for (&(failing, strength_event), rate) in chunk.iter().zip(rates) {
             if strength_event > earliest * (1.0 + TIE_TOLERANCE) {
                 return Ok(events);
             }
-            let rate = rate?;
+            let (rate, factors) = rate?;
+            kept.keep(failing.particle, factors);
             let g_f = energy::fracture_energy(at_p, failing.particle);
             let q = if rate.at(strength_event) >= g_f {
                 Some((strength_event, Criterion::Strength))
@@ -441,6 +451,8 @@ pub struct Fracturing {
     /// The displacement of the last failures' releases that their trials measured, from which
     /// the relaxation after them starts ([`Relaxer::predict`]).
     prediction: Option<Vec<[f64; 2]>>,
+    /// The patch LUs of the last trials, for the next trials of the same candidates.
+    kept_patches: energy::KeptPatches,
 }
 
 impl Fracturing {
@@ -453,7 +465,12 @@ impl Fracturing {
             pressure_step: step,
             ..Default::default()
         };
-        Fracturing { result, pressure: 0.0, increment: 0, prediction: None }
+        Fracturing { result, pressure: 0.0, increment: 0, prediction: None, kept_patches: Default::default() }
+    }
+
+    /// The result's count of the patch trials so far.
+    fn count_patch_trials(&mut self) {
+        self.result.patch_trials = self.kept_patches.trials;
     }
 
     /// Sets the water pressure the records carry (paper-steps runs).
@@ -502,7 +519,9 @@ impl Fracturing {
             })
             .collect();
         let mut failing = if growth(sim) == CrackGrowth::Energy && !violators.is_empty() {
-            energy::coupled(sim, self.pressure, violators)?
+            let events = energy::coupled(sim, self.pressure, violators, &mut self.kept_patches)?;
+            self.count_patch_trials();
+            events
         } else {
             violators.into_iter().map(|(i, mode, index)| (Failing::by_strength(i, mode), index, None)).collect()
         };
@@ -729,7 +748,12 @@ impl Fracturing {
                 })
                 .collect::<Vec<_>>();
             let next = match &at_p {
-                Some(at_p) => energy_events(at_p, sim, p, probe, spec.pressure_max, by_strength)?,
+                Some(at_p) => {
+                    let events =
+                        energy_events(at_p, sim, p, probe, spec.pressure_max, by_strength, &mut self.kept_patches)?;
+                    self.count_patch_trials();
+                    events
+                }
                 None => by_strength.into_iter().map(|(failing, q)| (failing, q, None)).collect(),
             };
             let Some(event) = next.iter().map(|e| e.1).min_by(f64::total_cmp) else {
