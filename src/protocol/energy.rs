@@ -424,15 +424,11 @@ impl Patch {
         let target = REFINED_RESIDUAL * last;
         let mut du = self.solve(release);
         for step in 0..=MAX_REFINEMENTS {
+            // Δu is zero outside the patch, so K'Δu is the patch's on its rows
+            let k_du = stiffness.apply(&du);
             let mut residual = vec![[0.0; 2]; release.len()];
             for &i in &on {
-                let mut r = release[i];
-                for (m, b) in stiffness.row(i).filter(|(m, _)| self.unknown[*m][0] != usize::MAX) {
-                    for (a, ra) in r.iter_mut().enumerate() {
-                        *ra -= b[a][0] * du[m][0] + b[a][1] * du[m][1];
-                    }
-                }
-                residual[i] = r;
+                residual[i] = [release[i][0] - k_du[i][0], release[i][1] - k_du[i][1]];
             }
             let left = norm(&residual);
             if left <= target {
