@@ -20,7 +20,8 @@
 //! time) and each linear solve stops at the residual the Newton target needs
 //! ([`NEWTON_TARGET_FRACTION`]).
 //! The back-substitution runs on the elimination tree's subtrees at once
-//! ([`super::subtrees`]).
+//! ([`super::subtrees`]). The GMRES solves on one K recycle their directions
+//! ([`super::recycling`]).
 //!
 //! Rigid modes that no support holds (a model without rollers or fixed edges, cases.md's
 //! crack block) are pinned: one particle near the centre holds the translations and one far
@@ -48,6 +49,7 @@ use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
 use super::ordering::nested_dissection;
+use super::recycling::{self, Recycled};
 use super::subtrees::SubtreeSplit;
 use crate::sph::particles::{FailureMode, Phase};
 use crate::sph::stiffness::Stiffness;
@@ -297,6 +299,8 @@ pub struct Factorised {
     factor_unknowns: usize,
     /// The most GMRES iterations one linear solve with this factor has needed.
     most_linear_iterations: usize,
+    /// Directions of the earlier GMRES solves on this K, kept for the next ones.
+    recycled: Recycled,
     report: DirectReport,
 }
 
@@ -628,6 +632,7 @@ impl Factorised {
             factor_unknown: unknown.clone(),
             factor_unknowns: unknowns,
             most_linear_iterations: 0,
+            recycled: Recycled::default(),
             unknown,
             unknowns,
             free_modes,
@@ -722,7 +727,7 @@ impl Factorised {
     /// [`FORCING`] ‖f‖), the
     /// linear residual ‖f − K Δu‖/‖f‖ and the GMRES iterations; None where a kept factor of an
     /// earlier topology needs more than [`STALE_FACTOR_ITERATIONS`].
-    fn increment(&self, force: &[[f64; 2]], target: f64) -> Option<(Vec<[f64; 2]>, f64, usize)> {
+    fn increment(&mut self, force: &[[f64; 2]], target: f64) -> Option<(Vec<[f64; 2]>, f64, usize)> {
         let b = self.gather(force);
         let (x, iterations) = if self.symmetric() && self.report.factor_age == 0 {
             (self.precondition(&b), 0)
@@ -786,82 +791,22 @@ impl Factorised {
         x
     }
 
-    /// K x = b by GMRES(30) right-preconditioned with the factor (Saad & Schultz 1986), to the
-    /// residual max(`target`, [`LINEAR_TOLERANCE`] ‖b‖), at most [`FORCING`] ‖b‖, within
-    /// `max_iterations`; K applied as
-    /// assembled, unsymmetric where traction edges make it so. Returns x, the iterations and
-    /// whether it converged.
-    fn gmres(&self, b: &[f64], target: f64, max_iterations: usize) -> (Vec<f64>, usize, bool) {
-        const RESTART: usize = 30;
-        let apply = |x: &[f64]| self.gather(&self.stiffness.apply(&self.scatter(x)));
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let b_norm = dot(b, b).sqrt();
-        let mut x = vec![0.0; b.len()];
+    /// K x = b by GMRES(30) right-preconditioned with the factor, outside the directions
+    /// recycled from the earlier solves on this K ([`recycling::gmres`]), to the residual
+    /// max(`target`, [`LINEAR_TOLERANCE`] ‖b‖), at most [`FORCING`] ‖b‖, within
+    /// `max_iterations`; K applied as assembled, unsymmetric where traction edges make it so.
+    /// Returns x, the iterations and whether it converged.
+    fn gmres(&mut self, b: &[f64], target: f64, max_iterations: usize) -> (Vec<f64>, usize, bool) {
+        let b_norm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
         if b_norm == 0.0 {
-            return (x, 0, true);
+            return (vec![0.0; b.len()], 0, true);
         }
         let tolerance = target.max(LINEAR_TOLERANCE * b_norm).min(FORCING * b_norm);
-        let mut done = 0;
-        let mut converged = false;
-        while done < max_iterations {
-            let kx = apply(&x);
-            let r: Vec<f64> = b.iter().zip(&kx).map(|(b, k)| b - k).collect();
-            let beta = dot(&r, &r).sqrt();
-            if beta <= tolerance {
-                converged = true;
-                break;
-            }
-            let mut basis = vec![r.iter().map(|v| v / beta).collect::<Vec<f64>>()];
-            let mut hessenberg: Vec<Vec<f64>> = Vec::new();
-            let (mut cs, mut sn): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
-            let mut g = vec![beta];
-            let mut preconditioned: Vec<Vec<f64>> = Vec::new();
-            for k in 0..RESTART {
-                let z = self.precondition(&basis[k]);
-                let mut w = apply(&z);
-                preconditioned.push(z);
-                let mut h = vec![0.0; k + 2];
-                for (j, v) in basis.iter().enumerate() {
-                    h[j] = dot(&w, v);
-                    w.iter_mut().zip(v).for_each(|(wi, vi)| *wi -= h[j] * vi);
-                }
-                h[k + 1] = dot(&w, &w).sqrt();
-                for j in 0..k {
-                    let t = cs[j] * h[j] + sn[j] * h[j + 1];
-                    h[j + 1] = -sn[j] * h[j] + cs[j] * h[j + 1];
-                    h[j] = t;
-                }
-                let rho = h[k].hypot(h[k + 1]);
-                cs.push(h[k] / rho);
-                sn.push(h[k + 1] / rho);
-                let next = h[k + 1];
-                h[k] = rho;
-                h[k + 1] = 0.0;
-                g.push(-sn[k] * g[k]);
-                g[k] *= cs[k];
-                hessenberg.push(h);
-                done += 1;
-                if g[k + 1].abs() <= tolerance || done >= max_iterations || next == 0.0 {
-                    break;
-                }
-                basis.push(w.iter().map(|v| v / next).collect());
-            }
-            // x += Z y with the upper-triangular solve H y = g
-            let m = hessenberg.len();
-            let mut y = vec![0.0; m];
-            for row in (0..m).rev() {
-                let s: f64 = (row + 1..m).map(|c| hessenberg[c][row] * y[c]).sum();
-                y[row] = (g[row] - s) / hessenberg[row][row];
-            }
-            for (z, yk) in preconditioned.iter().zip(&y) {
-                x.iter_mut().zip(z).for_each(|(xi, zi)| *xi += yk * zi);
-            }
-            if g[m].abs() <= tolerance {
-                converged = true;
-                break;
-            }
-        }
-        (x, done, converged)
+        let mut recycled = std::mem::take(&mut self.recycled);
+        let apply = |x: &[f64]| self.gather(&self.stiffness.apply(&self.scatter(x)));
+        let out = recycling::gmres(apply, |v| self.precondition(v), &mut recycled, b, tolerance, max_iterations);
+        self.recycled = recycled;
+        out
     }
 
     /// The out-of-balance force of `sim` with the free rigid part removed.

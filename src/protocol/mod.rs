@@ -9,6 +9,7 @@ pub mod energy;
 pub mod observer;
 pub mod ordering;
 pub mod pressurization;
+pub mod recycling;
 pub mod relaxation;
 pub mod subtrees;
 pub mod water;
