@@ -217,8 +217,8 @@ fn fail_wet(c: usize, pressure: f64) -> impl Fn(&mut Model) {
 /// the crack, cut pairs, the fitted layers' interface maps), failing each front particle wet
 /// leaves every force, load, correction matrix and stress, and the stiffness rows of the
 /// patch around it, the same to the bit; and K with its rows within `CHANGED_ROWS_REACH` of
-/// the change assembled anew is the whole K after it. Measured: identical, with the change
-/// recomputing about 1 % of the particles.
+/// the change assembled anew (and its row asymmetries updated there) is the whole K after
+/// it. Measured: identical, with the change recomputing about 1 % of the particles.
 #[test]
 fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
     let (sim, pressure) = after_three_failures();
@@ -257,6 +257,9 @@ fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
         let rows = near.near_last_change(CHANGED_ROWS_REACH).expect("a failure, no birth");
         let spliced = stiffness_before.with_rows(&near.stiffness_rows(&rows), &rows);
         assert!(spliced == near.stiffness(), "particle {c}: K with the rows near the change");
+        // and its asymmetry, updated where the splice changed rows, is the whole K's
+        let updated = spliced.spliced_asymmetries(&stiffness_before.row_asymmetries(), &rows);
+        assert!(updated == spliced.row_asymmetries(), "particle {c}: the spliced K's row asymmetries");
     }
 }
 

@@ -125,21 +125,26 @@ fn patch_rows_are_the_rows_of_the_whole_stiffness() {
         let sim = at_stage(name, overrides, stage);
         let p = &sim.model.particles;
         let whole = sim.stiffness();
-        let centre = p.reference[(0..p.len()).find(|&i| p.phase[i] == Phase::Solid).unwrap()];
-        let reach = 6.0 * sim.model.spacing(0);
-        let rows: Vec<bool> = (0..p.len())
-            .map(|i| {
-                let x = p.reference[i];
-                p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
-            })
-            .collect();
-        let patch = sim.stiffness_rows(&rows);
-        for (i, &in_patch) in rows.iter().enumerate() {
-            let got: Vec<_> = patch.row(i).collect();
-            if in_patch {
-                assert_eq!(got, whole.row(i).collect::<Vec<_>>(), "{name} {overrides:?}: row {i}");
-            } else {
-                assert!(got.is_empty(), "{name}: row {i} outside the patch");
+        // patches about the first, the last and two solids between (by index: at the model's
+        // edges, its supports, its interfaces and inside)
+        let solids: Vec<usize> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).collect();
+        for k in [0, solids.len() / 3, 2 * solids.len() / 3, solids.len() - 1] {
+            let centre = p.reference[solids[k]];
+            let reach = 6.0 * sim.model.spacing(solids[k]);
+            let rows: Vec<bool> = (0..p.len())
+                .map(|i| {
+                    let x = p.reference[i];
+                    p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
+                })
+                .collect();
+            let patch = sim.stiffness_rows(&rows);
+            for (i, &in_patch) in rows.iter().enumerate() {
+                let got: Vec<_> = patch.row(i).collect();
+                if in_patch {
+                    assert_eq!(got, whole.row(i).collect::<Vec<_>>(), "{name} {overrides:?}: row {i}");
+                } else {
+                    assert!(got.is_empty(), "{name}: row {i} outside the patch");
+                }
             }
         }
     }

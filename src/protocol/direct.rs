@@ -52,7 +52,7 @@ use super::ordering::nested_dissection;
 use super::recycling::{self, Recycled};
 use super::subtrees::SubtreeSplit;
 use crate::sph::particles::{FailureMode, Phase};
-use crate::sph::stiffness::Stiffness;
+use crate::sph::stiffness::{Asymmetry, Stiffness};
 use crate::sph::{Simulation, SolverError};
 
 /// Relative residual at which the Newton iteration stops (round-off of the force sums).
@@ -286,6 +286,8 @@ enum Factor {
 pub struct Factorised {
     topology_version: u64,
     stiffness: Stiffness,
+    /// K's asymmetry row by row (updated where a splice changes rows, [`Factorised::updated`]).
+    asymmetries: Asymmetry,
     /// Unknown of (particle, component), `usize::MAX` for non-solids and pinned ones.
     unknown: Vec<[usize; 2]>,
     unknowns: usize,
@@ -410,23 +412,24 @@ impl Factorised {
     pub fn new(sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
         let (stiffness, assembly_s) = Self::assemble(sim);
         let numbering = Self::numbering(sim, &stiffness, stage)?;
-        Self::factorise(sim, stage, stiffness, numbering, assembly_s)
+        Self::factorise(sim, stage, stiffness, None, numbering, assembly_s)
     }
 
-    /// `stiffness` factorised in `numbering`.
+    /// `stiffness` (its row asymmetries where known) factorised in `numbering`.
     fn factorise(
         sim: &Simulation,
         stage: &str,
         stiffness: Stiffness,
+        asymmetries: Option<Asymmetry>,
         numbering: Numbering,
         assembly_s: f64,
     ) -> Result<Factorised, SolverError> {
         let started = Instant::now();
-        let asymmetry = stiffness.asymmetry();
-        let (factor, factorization) = Self::factor(sim, stage, &stiffness, asymmetry, &numbering)?;
+        let asymmetries = asymmetries.unwrap_or_else(|| stiffness.row_asymmetries());
+        let (factor, factorization) = Self::factor(sim, stage, &stiffness, asymmetries.value(), &numbering)?;
         let factorization_s = started.elapsed().as_secs_f64();
         let times = (assembly_s, factorization_s);
-        Ok(Self::with_factor(sim, stiffness, asymmetry, numbering, factor, factorization, times))
+        Ok(Self::with_factor(sim, stiffness, asymmetries, numbering, factor, factorization, times))
     }
 
     /// Assembles K at the current state of `sim` and keeps `earlier`'s factor (of an earlier
@@ -440,7 +443,7 @@ impl Factorised {
     /// since `earlier`'s assembly, about 1e-4 — the size of the Newton iteration's own
     /// linearisation error — and Newton on the real force operator converges to the same
     /// equilibrium.
-    pub fn updated(earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
+    pub fn updated(mut earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
         let exhausted =
             earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
         // a model without supports finds its free rigid modes as K's null space, which only a
@@ -451,13 +454,18 @@ impl Factorised {
         } else {
             sim.near_last_change(CHANGED_ROWS_REACH)
         };
-        let (stiffness, assembly_s) = match near {
+        let (stiffness, asymmetries, assembly_s) = match near {
             Some(rows) => {
                 let started = Instant::now();
-                let stiffness = earlier.stiffness.with_rows(&sim.stiffness_rows(&rows), &rows);
-                (stiffness, started.elapsed().as_secs_f64())
+                let mut stiffness = std::mem::take(&mut earlier.stiffness);
+                stiffness.splice(&sim.stiffness_rows(&rows), &rows);
+                let asymmetries = stiffness.spliced_asymmetries(&earlier.asymmetries, &rows);
+                (stiffness, Some(asymmetries), started.elapsed().as_secs_f64())
             }
-            None => Self::assemble(sim),
+            None => {
+                let (stiffness, assembly_s) = Self::assemble(sim);
+                (stiffness, None, assembly_s)
+            }
         };
         let numbering = Self::numbering(sim, &stiffness, stage)?;
         let covered = numbering.free_modes.len() == earlier.free_modes.len()
@@ -470,12 +478,12 @@ impl Factorised {
         if !covered || exhausted {
             // the earlier factor's memory is free before the new one is computed
             drop(earlier);
-            return Self::factorise(sim, stage, stiffness, numbering, assembly_s);
+            return Self::factorise(sim, stage, stiffness, asymmetries, numbering, assembly_s);
         }
         let Factorised { factor, factor_unknown, factor_unknowns, most_linear_iterations, report, .. } = earlier;
-        let asymmetry = stiffness.asymmetry();
+        let asymmetries = asymmetries.unwrap_or_else(|| stiffness.row_asymmetries());
         let mut out =
-            Self::with_factor(sim, stiffness, asymmetry, numbering, factor, report.factorization, (assembly_s, 0.0));
+            Self::with_factor(sim, stiffness, asymmetries, numbering, factor, report.factorization, (assembly_s, 0.0));
         out.factor_unknown = factor_unknown;
         out.factor_unknowns = factor_unknowns;
         out.most_linear_iterations = most_linear_iterations;
@@ -601,7 +609,7 @@ impl Factorised {
     fn with_factor(
         sim: &Simulation,
         stiffness: Stiffness,
-        asymmetry: f64,
+        asymmetries: Asymmetry,
         numbering: Numbering,
         factor: Factor,
         factorization: &'static str,
@@ -613,7 +621,7 @@ impl Factorised {
             factorization,
             unknowns,
             non_zeros: stiffness.non_zeros(),
-            asymmetry,
+            asymmetry: asymmetries.value(),
             pinned_modes,
             reused_factorization: false,
             factor_age: 0,
@@ -629,6 +637,7 @@ impl Factorised {
         Factorised {
             topology_version: sim.topology_version(),
             stiffness,
+            asymmetries,
             factor_unknown: unknown.clone(),
             factor_unknowns: unknowns,
             most_linear_iterations: 0,

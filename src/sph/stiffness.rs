@@ -30,7 +30,7 @@ pub type Block = [[f64; 2]; 2];
 
 /// The stiffness matrix in block-row form: one row per particle (empty for non-solids),
 /// columns sorted.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Stiffness {
     /// Start of each particle's row in `columns` and `blocks` (length particles + 1).
     pub offsets: Vec<usize>,
@@ -38,6 +38,18 @@ pub struct Stiffness {
     pub columns: Vec<u32>,
     /// The blocks K_im = −∂f_i/∂u_m.
     pub blocks: Vec<Block>,
+}
+
+/// The asymmetry of K row by row: each row's largest |K_im − K_miᵀ| and largest |K_im|.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Asymmetry(Vec<[f64; 2]>);
+
+impl Asymmetry {
+    /// max |K_im − K_miᵀ| over max |K_im| (zero for an empty K).
+    pub fn value(&self) -> f64 {
+        let (worst, largest) = self.0.iter().fold((0.0f64, 0.0f64), |(w, l), r| (w.max(r[0]), l.max(r[1])));
+        if largest > 0.0 { worst / largest } else { 0.0 }
+    }
 }
 
 impl Stiffness {
@@ -80,39 +92,88 @@ impl Stiffness {
 
     /// max |K_im − K_miᵀ| over max |K_im|: the asymmetry of the operator.
     pub fn asymmetry(&self) -> f64 {
-        let largest = self.blocks.iter().flatten().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
-        let worst = (0..self.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut worst = 0.0f64;
-                for (m, b) in self.row(i) {
-                    let t = self.block(m, i);
-                    for a in 0..2 {
-                        for c in 0..2 {
-                            worst = worst.max((b[a][c] - t.map_or(0.0, |t| t[c][a])).abs());
-                        }
+        self.row_asymmetries().value()
+    }
+
+    /// [`Stiffness::asymmetry`] row by row.
+    pub fn row_asymmetries(&self) -> Asymmetry {
+        Asymmetry((0..self.len()).into_par_iter().map(|i| self.row_asymmetry(i)).collect())
+    }
+
+    /// The row asymmetries of this K, which has the rows flagged in `rows` of its own and the
+    /// others of the K whose row asymmetries are `earlier` ([`Stiffness::with_rows`]): computed
+    /// again where a row or a column is flagged, kept elsewhere — the same numbers as
+    /// [`Stiffness::row_asymmetries`] at the cost of the flagged rows' neighbourhood.
+    pub fn spliced_asymmetries(&self, earlier: &Asymmetry, rows: &[bool]) -> Asymmetry {
+        Asymmetry(
+            (0..self.len())
+                .into_par_iter()
+                .map(|i| {
+                    let columns = &self.columns[self.offsets[i]..self.offsets[i + 1]];
+                    if rows[i] || columns.iter().any(|&m| rows[m as usize]) {
+                        self.row_asymmetry(i)
+                    } else {
+                        earlier.0[i]
                     }
+                })
+                .collect(),
+        )
+    }
+
+    /// Row i's largest |K_im − K_miᵀ| and largest |K_im| (entry by entry).
+    fn row_asymmetry(&self, i: usize) -> [f64; 2] {
+        let (mut worst, mut largest) = (0.0f64, 0.0f64);
+        for (m, b) in self.row(i) {
+            let t = self.block(m, i);
+            for a in 0..2 {
+                for c in 0..2 {
+                    worst = worst.max((b[a][c] - t.map_or(0.0, |t| t[c][a])).abs());
+                    largest = largest.max(b[a][c].abs());
                 }
-                worst
-            })
-            .reduce(|| 0.0, f64::max);
-        if largest > 0.0 { worst / largest } else { 0.0 }
+            }
+        }
+        [worst, largest]
     }
 
     /// This K with the rows flagged in `rows` taken from `replaced` (the rows of a patch,
     /// [`crate::sph::Simulation::stiffness_rows`]).
     pub fn with_rows(&self, replaced: &Stiffness, rows: &[bool]) -> Stiffness {
-        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut spliced = self.clone();
+        spliced.splice(replaced, rows);
+        spliced
+    }
+
+    /// Takes the rows flagged in `rows` from `replaced`, in place: the kept rows move within
+    /// the arrays, those moving left in ascending order and those moving right in descending
+    /// order (neither overwrites a row not yet moved), then the new rows are written — no second
+    /// copy of K, whose fresh pages cost more than the copy itself.
+    pub fn splice(&mut self, replaced: &Stiffness, rows: &[bool]) {
+        let n = self.len();
+        let length = |k: &Stiffness, i: usize| k.offsets[i + 1] - k.offsets[i];
+        let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0);
-        let (mut columns, mut blocks) = (Vec::with_capacity(self.columns.len()), Vec::with_capacity(self.blocks.len()));
-        for (i, &new) in rows.iter().enumerate() {
-            let from = if new { replaced } else { self };
-            let range = from.offsets[i]..from.offsets[i + 1];
-            columns.extend_from_slice(&from.columns[range.clone()]);
-            blocks.extend_from_slice(&from.blocks[range]);
-            offsets.push(columns.len());
+        for i in 0..n {
+            offsets.push(offsets[i] + if rows[i] { length(replaced, i) } else { length(self, i) });
         }
-        Stiffness { offsets, columns, blocks }
+        let total = offsets[n].max(self.columns.len());
+        self.columns.resize(total, 0);
+        self.blocks.resize(total, [[0.0; 2]; 2]);
+        let mut shift = |i: usize| {
+            let range = self.offsets[i]..self.offsets[i + 1];
+            self.columns.copy_within(range.clone(), offsets[i]);
+            self.blocks.copy_within(range, offsets[i]);
+        };
+        let kept = |i: &usize| !rows[*i];
+        (0..n).filter(kept).filter(|&i| offsets[i] < self.offsets[i]).for_each(&mut shift);
+        (0..n).rev().filter(kept).filter(|&i| offsets[i] > self.offsets[i]).for_each(&mut shift);
+        for i in (0..n).filter(|&i| rows[i]) {
+            let range = replaced.offsets[i]..replaced.offsets[i + 1];
+            self.columns[offsets[i]..offsets[i + 1]].copy_from_slice(&replaced.columns[range.clone()]);
+            self.blocks[offsets[i]..offsets[i + 1]].copy_from_slice(&replaced.blocks[range]);
+        }
+        self.columns.truncate(offsets[n]);
+        self.blocks.truncate(offsets[n]);
+        self.offsets = offsets;
     }
 
     /// Block (i, m), if stored.
@@ -220,22 +281,31 @@ impl StiffnessInput<'_> {
         self.phase.len()
     }
 
-    /// The particles whose intermediate rows (gradient, stress, hourglass, carrier load) the
-    /// wanted rows need: three neighbour rings around them, ghosts standing for their
-    /// sources. None: all.
-    fn needed(&self) -> Option<Vec<bool>> {
+    /// The particles within one and within two neighbour rings of the wanted rows (ghosts
+    /// standing for their sources), ascending: what the intermediate rows reach. A force row
+    /// reads the stress, hourglass and own-carrier rows of its neighbours (one ring); a stress
+    /// or hourglass row reads the gradient rows of its neighbours, and a second-row carrier
+    /// load the stresses of its neighbours' traction-ghost sources (two rings). None: all.
+    fn rings(&self) -> Option<[Vec<usize>; 2]> {
         let n = self.particles();
-        let mut needed = self.rows?.to_vec();
-        for _ in 0..3 {
-            let ring: Vec<usize> = (0..n)
-                .filter(|&i| needed[i])
-                .flat_map(|i| self.neighbours.of(i).iter().map(|&j| j as usize))
-                .map(|j| if j < n { j } else { self.ghosts[j - n].source.unwrap_or(usize::MAX) })
-                .filter(|&j| j < n)
-                .collect();
-            ring.into_iter().for_each(|j| needed[j] = true);
-        }
-        Some(needed)
+        let mut reached = self.rows?.to_vec();
+        let mut frontier = rows::listed(&reached);
+        let mut ring = || {
+            let mut next = Vec::new();
+            for &i in &frontier {
+                for &j in self.neighbours.of(i) {
+                    let j = j as usize;
+                    let j = if j < n { j } else { self.ghosts[j - n].source.unwrap_or(usize::MAX) };
+                    if j < n && !reached[j] {
+                        reached[j] = true;
+                        next.push(j);
+                    }
+                }
+            }
+            frontier = next;
+            rows::listed(&reached)
+        };
+        Some([ring(), ring()])
     }
 
     fn solid(&self, i: usize) -> bool {
@@ -394,38 +464,47 @@ impl StiffnessInput<'_> {
 pub fn assemble(input: &StiffnessInput) -> Stiffness {
     let n = input.particles();
     let ghosts = input.ghosts;
-    // the rows the wanted ones read (None: all), each pass over them only
-    let needed = input.needed().map(|m| rows::listed(&m));
-    let needed = needed.as_deref();
+    // each pass over the rows that the wanted ones read it at (None: all)
+    let rings = input.rings();
+    let (one_ring, two_rings) = match &rings {
+        Some([one, two]) => (Some(one.as_slice()), Some(two.as_slice())),
+        None => (None, None),
+    };
+    let wanted = input.rows.map(rows::listed);
+    let wanted = wanted.as_deref();
     let (velocity_gradient, position_gradient): (Vec<Row<Block>>, Vec<Row<Block>>) = rows::map_init(
         n,
-        needed,
+        two_rings,
         || Accumulator::new(n),
         |acc, i| if input.solid(i) { input.gradient_rows(i, acc) } else { (Vec::new(), Vec::new()) },
     )
     .into_iter()
     .unzip();
-    let velocity_gradient = rows::spread(n, needed, velocity_gradient, Vec::new());
-    let position_gradient = rows::spread(n, needed, position_gradient, Vec::new());
+    let velocity_gradient = rows::spread(n, two_rings, velocity_gradient, Vec::new());
+    let position_gradient = rows::spread(n, two_rings, position_gradient, Vec::new());
     let stress: Vec<Row<[[f64; 2]; 3]>> =
-        rows::map(n, needed, |i| if input.solid(i) { input.stress_row(i, &velocity_gradient[i]) } else { Vec::new() });
-    let stress = rows::spread(n, needed, stress, Vec::new());
+        rows::map(
+            n,
+            two_rings,
+            |i| if input.solid(i) { input.stress_row(i, &velocity_gradient[i]) } else { Vec::new() },
+        );
+    let stress = rows::spread(n, two_rings, stress, Vec::new());
     let hourglass: Vec<(Row<[f64; 2]>, Row<Block>)> = if input.hourglass > 0.0 {
         let terms = rows::map_init(
             n,
-            needed,
+            one_ring,
             || Accumulator::new(n),
             |acc, i| if input.solid(i) { input.hourglass_rows(i, &position_gradient, acc) } else { Default::default() },
         );
-        rows::spread(n, needed, terms, Default::default())
+        rows::spread(n, one_ring, terms, Default::default())
     } else {
         vec![Default::default(); n]
     };
-    let own = rows::map(n, needed, |i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() });
-    let own: Vec<(LoadRow, f64)> = rows::spread(n, needed, own, Default::default());
+    let own = rows::map(n, one_ring, |i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() });
+    let own: Vec<(LoadRow, f64)> = rows::spread(n, one_ring, own, Default::default());
     // second row: particles without carriers take their carrier-loaded neighbours' mean;
     // the flag says whether a carrier is within two rows (else the own stress balances)
-    let load: Vec<(LoadRow, bool)> = rows::map(n, needed, |i| {
+    let load: Vec<(LoadRow, bool)> = rows::map(n, wanted, |i| {
         if !input.solid(i) || own[i].1 > 0.0 {
             return (own[i].0.clone(), true);
         }
@@ -449,9 +528,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
         (row, total > 0.0)
     });
     // a row not computed has no carrier load of its own: its own stress balances
-    let load = rows::spread(n, needed, load, (Vec::new(), true));
-    let wanted = input.rows.map(rows::listed);
-    let wanted = wanted.as_deref();
+    let load = rows::spread(n, wanted, load, (Vec::new(), true));
     let blocks_by_row: Vec<Row<Block>> = rows::map_init(
         n,
         wanted,
@@ -546,4 +623,52 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
         offsets.push(columns.len());
     }
     Stiffness { offsets, columns, blocks }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A K of n rows, row i holding `length(i)` blocks whose entries tell their row, column
+    /// and `tag`.
+    fn made(n: usize, length: impl Fn(usize) -> usize, tag: f64) -> Stiffness {
+        let (mut offsets, mut columns, mut blocks) = (vec![0], Vec::new(), Vec::new());
+        for i in 0..n {
+            for k in 0..length(i) {
+                columns.push(((i + k) % n) as u32);
+                blocks.push([[i as f64, k as f64], [tag, -tag]]);
+            }
+            offsets.push(columns.len());
+        }
+        Stiffness { offsets, columns, blocks }
+    }
+
+    #[test]
+    fn a_splice_in_place_is_the_rows_copied_into_a_new_k() {
+        let n = 40;
+        let old = made(n, |i| 3 + i % 5, 1.0);
+        // the replacement rows shorter, longer, both, at the ends, none and all: (length of
+        // the replacement row, replaced or not) by row
+        type Case = (fn(usize) -> usize, fn(usize) -> bool);
+        let cases: [Case; 6] = [
+            (|i| 1 + i % 2, |i| i % 7 == 3),
+            (|i| 9 + i % 3, |i| i % 6 == 1),
+            (|i| if i < 20 { 12 } else { 0 }, |i| i % 4 == 0),
+            (|_| 8, |i| i == 0 || i == 39),
+            (|_| 2, |_| false),
+            (|i| i % 9, |_| true),
+        ];
+        for (k, (length, flag)) in cases.iter().enumerate() {
+            let replaced = made(n, *length, 2.0);
+            let rows: Vec<bool> = (0..n).map(*flag).collect();
+            let mut spliced = old.clone();
+            spliced.splice(&replaced, &rows);
+            for (i, &new) in rows.iter().enumerate() {
+                let from = if new { &replaced } else { &old };
+                assert_eq!(spliced.row(i).collect::<Vec<_>>(), from.row(i).collect::<Vec<_>>(), "case {k}, row {i}");
+            }
+            assert_eq!(spliced.columns.len(), spliced.offsets[n], "case {k}");
+            assert_eq!(spliced.blocks.len(), spliced.offsets[n], "case {k}");
+        }
+    }
 }
