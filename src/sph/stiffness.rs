@@ -30,7 +30,7 @@ pub type Block = [[f64; 2]; 2];
 
 /// The stiffness matrix in block-row form: one row per particle (empty for non-solids),
 /// columns sorted.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Stiffness {
     /// Start of each particle's row in `columns` and `blocks` (length particles + 1).
     pub offsets: Vec<usize>,
@@ -38,6 +38,13 @@ pub struct Stiffness {
     pub columns: Vec<u32>,
     /// The blocks K_im = −∂f_i/∂u_m.
     pub blocks: Vec<Block>,
+}
+
+impl Default for Stiffness {
+    /// The K of no particles.
+    fn default() -> Self {
+        Stiffness { offsets: vec![0], columns: Vec::new(), blocks: Vec::new() }
+    }
 }
 
 /// The asymmetry of K row by row: each row's largest |K_im − K_miᵀ| and largest |K_im|.
@@ -101,7 +108,7 @@ impl Stiffness {
     }
 
     /// The row asymmetries of this K, which has the rows flagged in `rows` of its own and the
-    /// others of the K whose row asymmetries are `earlier` ([`Stiffness::with_rows`]): computed
+    /// others of the K whose row asymmetries are `earlier` ([`Stiffness::splice`]): computed
     /// again where a row or a column is flagged, kept elsewhere — the same numbers as
     /// [`Stiffness::row_asymmetries`] at the cost of the flagged rows' neighbourhood.
     pub fn spliced_asymmetries(&self, earlier: &Asymmetry, rows: &[bool]) -> Asymmetry {
