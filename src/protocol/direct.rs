@@ -57,9 +57,15 @@ use crate::sph::{Simulation, SolverError};
 
 /// Relative residual at which the Newton iteration stops (round-off of the force sums).
 pub const ROUND_OFF_RESIDUAL: f64 = 1e-9;
-/// Relative residual of each GMRES solve: below the EOS's curvature, which bounds what one
-/// Newton iteration gains (inexact Newton: the outer iteration converges to round-off).
-pub const LINEAR_TOLERANCE: f64 = 1e-6;
+/// Relative residual of each GMRES solve: about what one Newton iteration gains on the real
+/// force operator, of which K is the linearisation in the kernel configuration of its
+/// assembly (inexact Newton: the outer iteration converges to round-off). Measured on the base
+/// condition's Weibull run (60 m, dx 0.3 m) with 1e-6: a solve's first Newton iteration left
+/// 5e-6 – 1.7e-5 of its force after a failure, 1.3e-6 – 5.9e-6 at the responses to the
+/// pressure, 3e-5 – 1.4e-4 at the stages, so a tighter GMRES solve bought nothing there.
+/// 1e-5 took that run's GMRES iterations 703 → 671, with one factorisation fewer and the
+/// same 87 Newton iterations; 3e-5 665, but 90 Newton (README 'Fracturing runs').
+pub const LINEAR_TOLERANCE: f64 = 1e-5;
 /// The fraction of the Newton target ([`ROUND_OFF_RESIDUAL`]) to which a linear solve brings
 /// the residual: a GMRES solve stops at the looser of [`LINEAR_TOLERANCE`] and this absolute
 /// level, but reduces its right-hand side by [`FORCING`] at least (inexact Newton with a
