@@ -14,7 +14,8 @@
 //! reused while the topology holds (the pressure increments and events of fracturing), and
 //! after a topology change (failures) it stays the preconditioner of GMRES on the new K while
 //! that converges within [`STALE_FACTOR_ITERATIONS`] (`solver.factor_reuse`): the failures
-//! change K in a few rows, a low-rank change that GMRES resolves in a few more iterations.
+//! change K in a few rows, a low-rank change that GMRES resolves in a few more iterations,
+//! fewer still with the kept factor corrected on each change's rows ([`super::correction`]).
 //! A preconditioner's factor is kept in single precision (GMRES on K in double does the rest:
 //! the same iterations, the back-substitution — which streams the factor — in ~60 % of the
 //! time) and each linear solve stops at the residual the Newton target needs
@@ -48,6 +49,7 @@ use faer::traits::ComplexField;
 use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
+use super::correction::LocalCorrection;
 use super::ordering::nested_dissection;
 use super::recycling::{self, Recycled};
 use super::subtrees::SubtreeSplit;
@@ -86,6 +88,25 @@ const FORCING: f64 = 0.1;
 /// ([`crate::sph::simulation::CHANGE_REACH`], one hop of margin included) and K's own
 /// three-ring chain from gradients through stresses to forces, less the hop they share.
 pub const CHANGED_ROWS_REACH: usize = 6;
+/// Neighbour hops around the particles a topology change changed that the kept factor's
+/// local correction of that change covers ([`LocalCorrection`]). Measured on the base
+/// condition's Weibull run (m = 5, seed 1, 60 m, dx 0.3 m): GMRES 671 iterations and 4
+/// factorisations without the correction; with it 498 (2 hops), 450 (3), 421 (6, one patch
+/// over all changes, whose LU took 1–2.7 s each time), 2 factorisations each. The first
+/// failure also changes the group of the core's 1 257 water particles, so its patch is the
+/// ring of lining beside the core (about 6 000 unknowns at 3 hops, its LU 0.3 s); a later
+/// failure's patch holds 300–500.
+pub const CORRECTION_REACH: usize = 3;
+/// The share of K's unknowns that a kept factor's local corrections may hold in all before the
+/// next topology change factorises K anew: each correction costs every GMRES iteration a pass
+/// over its patch's rows of K and its LU's solve. On the Weibull base run (dx 0.3 m) its 20
+/// corrections held 13 950 of 88 600 unknowns (16 %) at the end; applying them took 4.6 s
+/// of the run's 417 preconditioner solves with corrections, 7.5 ms of each for the first
+/// failure's ring (6 056 unknowns) and 0.1–0.35 ms for each later patch, against about 70 ms
+/// for a GMRES iteration. At a quarter of the unknowns in such patches the corrections would
+/// cost about a quarter of an iteration (extrapolated: no run measured has reached the limit),
+/// where a refactorisation costs about 40 iterations.
+pub const MAX_CORRECTED_FRACTION: f64 = 0.25;
 /// Newton iterations per solve before the solve gives up.
 pub const MAX_ITERATIONS: u64 = 50;
 /// Asymmetry max |K − Kᵀ| / max |K| below which K is factorised by Cholesky.
@@ -133,6 +154,11 @@ pub struct DirectReport {
     /// Topology changes since the factor was computed: 0 for a factor of this K, more where
     /// the factor of an earlier topology preconditions GMRES on it (`solver.factor_reuse`).
     pub factor_age: u64,
+    /// Local corrections of a kept factor: one per topology change since it was computed
+    /// ([`LocalCorrection`]).
+    pub local_corrections: usize,
+    /// The unknowns of those corrections' patches in all.
+    pub correction_unknowns: usize,
     /// Newton iterations (one back-substitution and one force evaluation each).
     pub iterations: u64,
     /// GMRES iterations of all the Newton iterations (0 where K's own factor solves directly).
@@ -309,6 +335,9 @@ pub struct Factorised {
     most_linear_iterations: usize,
     /// Directions of the earlier GMRES solves on this K, kept for the next ones.
     recycled: Recycled,
+    /// A kept factor's local corrections, one per topology change since it was computed,
+    /// oldest first.
+    corrections: Vec<Arc<LocalCorrection>>,
     report: DirectReport,
 }
 
@@ -450,8 +479,9 @@ impl Factorised {
     /// linearisation error — and Newton on the real force operator converges to the same
     /// equilibrium.
     pub fn updated(mut earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
-        let exhausted =
-            earlier.report.factor_age > 0 && 4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS;
+        let exhausted = earlier.report.factor_age > 0
+            && (4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS
+                || earlier.report.correction_unknowns as f64 > MAX_CORRECTED_FRACTION * earlier.unknowns as f64);
         // a model without supports finds its free rigid modes as K's null space, which only a
         // K of one kernel configuration has exactly
         let spliced = sim.model.boundary.restrains_rigid_motion();
@@ -460,12 +490,12 @@ impl Factorised {
         } else {
             sim.near_last_change(CHANGED_ROWS_REACH)
         };
-        let (stiffness, asymmetries, assembly_s) = match near {
+        let (stiffness, asymmetries, assembly_s) = match &near {
             Some(rows) => {
                 let started = Instant::now();
                 let mut stiffness = std::mem::take(&mut earlier.stiffness);
-                stiffness.splice(&sim.stiffness_rows(&rows), &rows);
-                let asymmetries = stiffness.spliced_asymmetries(&earlier.asymmetries, &rows);
+                stiffness.splice(&sim.stiffness_rows(rows), rows);
+                let asymmetries = stiffness.spliced_asymmetries(&earlier.asymmetries, rows);
                 (stiffness, Some(asymmetries), started.elapsed().as_secs_f64())
             }
             None => {
@@ -486,7 +516,9 @@ impl Factorised {
             drop(earlier);
             return Self::factorise(sim, stage, stiffness, asymmetries, numbering, assembly_s);
         }
-        let Factorised { factor, factor_unknown, factor_unknowns, most_linear_iterations, report, .. } = earlier;
+        let Factorised {
+            factor, factor_unknown, factor_unknowns, most_linear_iterations, mut corrections, report, ..
+        } = earlier;
         let asymmetries = asymmetries.unwrap_or_else(|| stiffness.row_asymmetries());
         let mut out =
             Self::with_factor(sim, stiffness, asymmetries, numbering, factor, report.factorization, (assembly_s, 0.0));
@@ -494,6 +526,17 @@ impl Factorised {
         out.factor_unknowns = factor_unknowns;
         out.most_linear_iterations = most_linear_iterations;
         out.report.factor_age = report.factor_age + 1;
+        // the spliced rows are the change's; after a full assembly the change is not known and
+        // only the earlier corrections stand
+        if near.is_some()
+            && let Some(patch) = sim.near_last_change(CORRECTION_REACH)
+            && let Some(correction) = LocalCorrection::new(&out.stiffness, &out.unknown, &patch)
+        {
+            corrections.push(Arc::new(correction));
+        }
+        out.report.local_corrections = corrections.len();
+        out.report.correction_unknowns = corrections.iter().map(|c| c.unknowns()).sum();
+        out.corrections = corrections;
         Ok(out)
     }
 
@@ -631,6 +674,8 @@ impl Factorised {
             pinned_modes,
             reused_factorization: false,
             factor_age: 0,
+            local_corrections: 0,
+            correction_unknowns: 0,
             iterations: 0,
             linear_iterations: 0,
             linear_residual: 0.0,
@@ -648,6 +693,7 @@ impl Factorised {
             factor_unknowns: unknowns,
             most_linear_iterations: 0,
             recycled: Recycled::default(),
+            corrections: Vec::new(),
             unknown,
             unknowns,
             free_modes,
@@ -673,6 +719,9 @@ impl Factorised {
         self.report.factorization = factorization;
         self.report.factor_age = 0;
         self.most_linear_iterations = 0;
+        self.corrections.clear();
+        self.report.local_corrections = 0;
+        self.report.correction_unknowns = 0;
         self.report.factorization_s += started.elapsed().as_secs_f64();
         Ok(())
     }
@@ -802,6 +851,9 @@ impl Factorised {
         let mut x = vec![0.0; b.len()];
         for (new, old) in pairs().filter(|&(new, _)| new != usize::MAX) {
             x[new] = rhs[(old, 0)];
+        }
+        for correction in &self.corrections {
+            correction.apply(&self.stiffness, &self.unknown, b, &mut x);
         }
         x
     }

@@ -4,6 +4,7 @@
 //! water coupling. Everything here drives an [`sph::Simulation`](crate::sph::Simulation);
 //! nothing in `sph` depends on it.
 
+pub mod correction;
 pub mod direct;
 pub mod energy;
 pub mod observer;
