@@ -1,12 +1,12 @@
 //! The local correction of a kept factor: after a topology change (failures) the factor of an
 //! earlier K still preconditions GMRES on the new K (`solver.factor_reuse`), but the change
 //! has made K differ from it most in the rows the change spliced. One multiplicative Schwarz
-//! step per change (Smith, Bjørstad & Gropp, *Domain Decomposition*, 1996, §1.3) solves the new
+//! step per change (Smith, Bjørstad & Gropp, *Domain Decomposition*, 1996) solves the new
 //! K exactly on a patch of particles around the change after the kept factor's global solve:
 //! z ← M⁻¹ b, then z_P ← z_P + K_PP⁻¹ (b − K z)_P for each change's patch P in order, oldest
 //! first, with K_PP the current K's rows and columns of the patch's solids (sparse LU, `faer`).
-//! The preconditioner stays a fixed linear map, so GMRES and its recycled directions are
-//! unchanged by it; the residual it leaves is zero on the last patch's rows.
+//! The preconditioner stays a fixed linear map, as right-preconditioned GMRES and its recycled
+//! directions need; the residual it leaves is zero on the last patch's rows.
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
