@@ -836,7 +836,8 @@ impl Factorised {
     }
 
     /// The factor's solve M⁻¹ b, through the factor's numbering of the unknowns (a kept
-    /// factor's unknowns that this topology lacks are held at zero).
+    /// factor's unknowns that this topology lacks are held at zero), then a kept factor's local
+    /// corrections in order.
     fn precondition(&self, b: &[f64]) -> Vec<f64> {
         let mut rhs = Mat::<f64>::zeros(self.factor_unknowns, 1);
         let pairs =
