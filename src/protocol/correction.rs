@@ -13,6 +13,7 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::Lu;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
+use super::direct::Factorised;
 use crate::sph::stiffness::Stiffness;
 
 /// The LU of K's block on one patch of particles, in the unknowns of the topology it was
@@ -41,19 +42,7 @@ impl LocalCorrection {
         if local.is_empty() {
             return None;
         }
-        // K's row (i, a) as column of K_PPᵀ: its columns sorted, so the local rows ascend
-        let (mut col_ptr, mut row_idx, mut values) = (vec![0usize], Vec::new(), Vec::new());
-        for &(i, a) in &local {
-            for (m, block) in stiffness.row(i) {
-                for (c, &value) in block[a].iter().enumerate() {
-                    if local_index[m][c] != usize::MAX {
-                        row_idx.push(local_index[m][c]);
-                        values.push(value);
-                    }
-                }
-            }
-            col_ptr.push(row_idx.len());
-        }
+        let (col_ptr, row_idx, values) = Factorised::columns(stiffness, &local_index, |_, _| true, |_, _, _, _, v| v);
         let symbolic = SymbolicSparseColMat::new_checked(local.len(), local.len(), col_ptr, None, row_idx);
         let lu = SparseColMat::new(symbolic, values).sp_lu().ok()?;
         Some(LocalCorrection { local, lu })

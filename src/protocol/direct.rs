@@ -481,7 +481,7 @@ impl Factorised {
     pub fn updated(mut earlier: Factorised, sim: &Simulation, stage: &str) -> Result<Factorised, SolverError> {
         let exhausted = earlier.report.factor_age > 0
             && (4 * earlier.most_linear_iterations > 3 * STALE_FACTOR_ITERATIONS
-                || earlier.report.correction_unknowns as f64 > MAX_CORRECTED_FRACTION * earlier.unknowns as f64);
+                || earlier.correction_unknowns() as f64 > MAX_CORRECTED_FRACTION * earlier.unknowns as f64);
         // a model without supports finds its free rigid modes as K's null space, which only a
         // K of one kernel configuration has exactly
         let spliced = sim.model.boundary.restrains_rigid_motion();
@@ -534,8 +534,6 @@ impl Factorised {
         {
             corrections.push(Arc::new(correction));
         }
-        out.report.local_corrections = corrections.len();
-        out.report.correction_unknowns = corrections.iter().map(|c| c.unknowns()).sum();
         out.corrections = corrections;
         Ok(out)
     }
@@ -720,15 +718,13 @@ impl Factorised {
         self.report.factor_age = 0;
         self.most_linear_iterations = 0;
         self.corrections.clear();
-        self.report.local_corrections = 0;
-        self.report.correction_unknowns = 0;
         self.report.factorization_s += started.elapsed().as_secs_f64();
         Ok(())
     }
 
     /// The block rows of K as the columns of Kᵀ in the unknowns' numbering, the entries kept by
     /// `keep(row, col)` with the values `value(i, a, m, c, K[(i,a),(m,c)])`.
-    fn columns(
+    pub(super) fn columns(
         stiffness: &Stiffness,
         unknown: &[[usize; 2]],
         keep: impl Fn(usize, usize) -> bool,
@@ -810,6 +806,11 @@ impl Factorised {
         let diff: Vec<[f64; 2]> = force.iter().zip(&ku).map(|(f, k)| [f[0] - k[0], f[1] - k[1]]).collect();
         let linear_residual = norm(&diff) / norm(force).max(f64::MIN_POSITIVE);
         Some((du, linear_residual, iterations))
+    }
+
+    /// The unknowns of the kept factor's local corrections in all.
+    fn correction_unknowns(&self) -> usize {
+        self.corrections.iter().map(|c| c.unknowns()).sum()
     }
 
     /// Whether the factor is of K itself (else of its symmetric part).
@@ -938,6 +939,8 @@ impl Factorised {
         }
         let mut out = self.report.clone();
         out.reused_factorization = reused;
+        out.local_corrections = self.corrections.len();
+        out.correction_unknowns = self.correction_unknowns();
         out.iterations = iterations;
         out.linear_iterations = linear_iterations;
         out.linear_residual = linear_residual;
