@@ -149,3 +149,41 @@ fn patch_rows_are_the_rows_of_the_whole_stiffness() {
         }
     }
 }
+
+/// K u without assembling K (`Simulation::stiffness_product`, the refinement of a trial's kept
+/// patch LUs) is the assembled K's product, on every row and on a patch's rows, to round-off.
+#[test]
+fn the_product_without_assembly_is_the_assembled_product() {
+    let mut worst = 0.0f64;
+    for (name, overrides, stage) in CASES {
+        let sim = at_stage(name, overrides, stage);
+        let p = &sim.model.particles;
+        let u = random_displacement(&sim, 1e-3 * sim.model.lattice.dx, 11);
+        let whole = sim.stiffness().apply(&u);
+        let scale = norm(&whole);
+        let error = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+            a.iter().zip(b).map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1])).fold(0.0, f64::max) / scale
+        };
+        let all = error(&sim.stiffness_product(&sim.stiffness_product_plan(None), &u), &whole);
+        // a patch about a solid a third of the way through: u on the patch only, as a trial's
+        let solids: Vec<usize> = (0..p.len()).filter(|&i| p.phase[i] == Phase::Solid).collect();
+        let c = solids[solids.len() / 3];
+        let (centre, reach) = (p.reference[c], 6.0 * sim.model.spacing(c));
+        let rows: Vec<bool> = (0..p.len())
+            .map(|i| {
+                let x = p.reference[i];
+                p.phase[i] == Phase::Solid && (x[0] - centre[0]).hypot(x[1] - centre[1]) <= reach
+            })
+            .collect();
+        let on_patch: Vec<[f64; 2]> = (0..p.len()).map(|i| if rows[i] { u[i] } else { [0.0; 2] }).collect();
+        let plan = sim.stiffness_product_plan(Some(&rows));
+        let patch = error(&sim.stiffness_product(&plan, &on_patch), &sim.stiffness_rows(&rows).apply(&on_patch));
+        println!(
+            "{name} {overrides:?} stage {stage}: max |Δ(K u)| / ‖K u‖ = {all:.2e} (all rows), {patch:.2e} (patch)"
+        );
+        worst = worst.max(all).max(patch);
+    }
+    // measured 5.7e-18 – 8.3e-17 (the sums' order) on these cases; a wrong or missing term
+    // leaves an entry of its own size, above 1e-3 of the norm at these sizes
+    assert!(worst < 1e-13, "{worst:.3e}");
+}

@@ -784,10 +784,9 @@ impl Factorised {
 
     /// The increment Δu = K⁻¹ f (pinned components zero, the free rigid part removed; GMRES to
     /// the absolute residual `target` or [`LINEAR_TOLERANCE`] ‖f‖, whichever is looser, at most
-    /// [`FORCING`] ‖f‖), the
-    /// linear residual ‖f − K Δu‖/‖f‖ and the GMRES iterations; None where a kept factor of an
-    /// earlier topology needs more than [`STALE_FACTOR_ITERATIONS`].
-    fn increment(&mut self, force: &[[f64; 2]], target: f64) -> Option<(Vec<[f64; 2]>, f64, usize)> {
+    /// [`FORCING`] ‖f‖) and the GMRES iterations; None where a kept factor of an earlier
+    /// topology needs more than [`STALE_FACTOR_ITERATIONS`].
+    fn increment(&mut self, force: &[[f64; 2]], target: f64) -> Option<(Vec<[f64; 2]>, usize)> {
         let b = self.gather(force);
         let (x, iterations) = if self.symmetric() && self.report.factor_age == 0 {
             (self.precondition(&b), 0)
@@ -802,10 +801,14 @@ impl Factorised {
         };
         let mut du = self.scatter(&x);
         remove_modes(&mut du, &self.free_modes, &self.mass, false);
-        let ku = self.stiffness.apply(&du);
+        Some((du, iterations))
+    }
+
+    /// The linear residual ‖f − K Δu‖/‖f‖ of the increment `du` for the force `force`.
+    fn linear_residual(&self, force: &[[f64; 2]], du: &[[f64; 2]]) -> f64 {
+        let ku = self.stiffness.apply(du);
         let diff: Vec<[f64; 2]> = force.iter().zip(&ku).map(|(f, k)| [f[0] - k[0], f[1] - k[1]]).collect();
-        let linear_residual = norm(&diff) / norm(force).max(f64::MIN_POSITIVE);
-        Some((du, linear_residual, iterations))
+        norm(&diff) / norm(force).max(f64::MIN_POSITIVE)
     }
 
     /// The unknowns of the kept factor's local corrections in all.
@@ -904,11 +907,11 @@ impl Factorised {
         let started = Instant::now();
         let mut force = self.balanced_force(sim);
         let mut residual = norm(&force) / reference;
-        let (mut iterations, mut linear_iterations, mut linear_residual, mut stalled) = (0, 0, 0.0, 0);
-        let mut largest_increment = None;
+        let (mut iterations, mut linear_iterations, mut stalled) = (0, 0, 0);
+        let (mut largest_increment, mut last_increment) = (None, None);
         let target = NEWTON_TARGET_FRACTION * ROUND_OFF_RESIDUAL * reference;
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
-            let (du, linear, gmres) = match self.increment(&force, target) {
+            let (du, gmres) = match self.increment(&force, target) {
                 Some(increment) => increment,
                 None => {
                     linear_iterations += STALE_FACTOR_ITERATIONS;
@@ -916,7 +919,6 @@ impl Factorised {
                     self.increment(&force, target).expect("K's own factor gives an increment")
                 }
             };
-            linear_residual = linear;
             linear_iterations += gmres;
             self.most_linear_iterations = self.most_linear_iterations.max(gmres);
             if du.iter().flatten().any(|v| !v.is_finite()) {
@@ -931,7 +933,8 @@ impl Factorised {
             largest_increment = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
             sim.apply_displacement(&du)?;
             iterations += 1;
-            force = self.balanced_force(sim);
+            let applied = std::mem::replace(&mut force, self.balanced_force(sim));
+            last_increment = Some((applied, du));
             let next = norm(&force) / reference;
             stalled = if next > 0.9 * residual { stalled + 1 } else { 0 };
             residual = next;
@@ -943,7 +946,8 @@ impl Factorised {
         out.correction_unknowns = self.correction_unknowns();
         out.iterations = iterations;
         out.linear_iterations = linear_iterations;
-        out.linear_residual = linear_residual;
+        // of the last increment only (the report's), not of every one: a product with K each
+        out.linear_residual = last_increment.map_or(0.0, |(f, du)| self.linear_residual(&f, &du));
         out.largest_increment = largest_increment;
         out.solve_s = started.elapsed().as_secs_f64();
         if reused {

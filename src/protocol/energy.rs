@@ -248,13 +248,14 @@ struct Patch {
     row_perm_inverse: Vec<usize>,
 }
 
-/// A trial's two patches: K' on the outer patch's rows and the LUs of the inner and the outer
-/// patch, factorised from it (`fresh`) or kept from the candidate's trial before.
+/// A trial's two patches: the LUs of the inner and the outer patch, factorised from K' on the
+/// outer patch's rows (`fresh`, K' kept) or kept from the candidate's trial before (refined
+/// with products by K' that assemble nothing, [`Simulation::stiffness_product`]).
 struct Patches {
     c: usize,
     radius: f64,
     rows: [Vec<bool>; 2],
-    stiffness: Stiffness,
+    stiffness: Option<Stiffness>,
     factors: PatchFactors,
     fresh: bool,
 }
@@ -262,8 +263,8 @@ struct Patches {
 impl Patches {
     /// The patches of the trial `sim` on the solids within R/2 and R (`radius`) + ½ spacings
     /// of particle c (no lattice particle on the circle, so mirror-image patches are mirror
-    /// images), K' from one evaluation of the outer patch's rows; the LUs `kept` where they
-    /// hold the same particles, else factorised; None where the outer is every solid (nothing
+    /// images); the LUs `kept` where they hold the same particles, else factorised from one
+    /// evaluation of the outer patch's rows of K'; None where the outer is every solid (nothing
     /// would hold it).
     fn new(
         sim: &Simulation,
@@ -287,11 +288,14 @@ impl Patches {
             return Ok(None);
         }
         let rows = [within(0.5 * radius), outer];
-        let stiffness = sim.stiffness_rows(&rows[1]);
         let same = |f: &PatchFactors| f.0.iter().zip(&rows).all(|(patch, rows)| patch.holds(rows));
-        let (factors, fresh) = match kept.filter(same) {
-            Some(kept) => (kept, false),
-            None => (Patches::factorise(&stiffness, &rows, c, radius, centre)?, true),
+        let (stiffness, factors, fresh) = match kept.filter(same) {
+            Some(kept) => (None, kept, false),
+            None => {
+                let stiffness = sim.stiffness_rows(&rows[1]);
+                let factors = Patches::factorise(&stiffness, &rows, c, radius, centre)?;
+                (Some(stiffness), factors, true)
+            }
         };
         Ok(Some(Patches { c, radius, rows, stiffness, factors, fresh }))
     }
@@ -308,18 +312,22 @@ impl Patches {
         Ok(PatchFactors(Arc::new([inner, Patch::new(stiffness, &rows[1], c, radius, centre)?])))
     }
 
-    /// Δu = K'⁻¹ r on the inner and the outer patch: by the kept LUs refined on K', or by LUs
-    /// of this K' where they are fresh or the refinement does not converge ([`Patch::refined`]).
-    fn solve(&mut self, sim: &Simulation, release: &[[f64; 2]]) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
+    /// Δu = K'⁻¹ r on the inner and the outer patch, K' that of the trial `made_on` (the one
+    /// the patches were made on): by the kept LUs refined on K', or by LUs of this K' where
+    /// they are fresh or the refinement does not converge ([`Patch::refined`]).
+    fn solve(&mut self, made_on: &Simulation, release: &[[f64; 2]]) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
         if !self.fresh {
             let [inner, outer] = &*self.factors.0;
-            if let (Some(near), Some(far)) =
-                (inner.refined(&self.stiffness, release), outer.refined(&self.stiffness, release))
-            {
+            let plans = [0, 1].map(|k| made_on.stiffness_product_plan(Some(&self.rows[k])));
+            if let (Some(near), Some(far)) = (
+                inner.refined(|du| made_on.stiffness_product(&plans[0], du), release),
+                outer.refined(|du| made_on.stiffness_product(&plans[1], du), release),
+            ) {
                 return Ok([near, far]);
             }
-            let centre = sim.model.particles.reference[self.c];
-            self.factors = Patches::factorise(&self.stiffness, &self.rows, self.c, self.radius, centre)?;
+            let stiffness = self.stiffness.get_or_insert_with(|| made_on.stiffness_rows(&self.rows[1]));
+            let centre = made_on.model.particles.reference[self.c];
+            self.factors = Patches::factorise(stiffness, &self.rows, self.c, self.radius, centre)?;
             self.fresh = true;
         }
         let [inner, outer] = &*self.factors.0;
@@ -413,11 +421,11 @@ impl Patch {
         self.unknown.iter().map(|idx| idx.map(|k| if k == usize::MAX { 0.0 } else { rhs[(k, 0)] })).collect()
     }
 
-    /// Δu = K'⁻¹ r on the patch for the K' of `stiffness` (its rows on the patch), by iterative
-    /// refinement with this LU of an earlier K': Δu ← Δu + LU⁻¹ (r − K'Δu) until the residual
-    /// is [`REFINED_RESIDUAL`] of r; None where a step reduces it less than
+    /// Δu = K'⁻¹ r on the patch for the K' whose product on the patch's rows is `product`, by
+    /// iterative refinement with this LU of an earlier K': Δu ← Δu + LU⁻¹ (r − K'Δu) until the
+    /// residual is [`REFINED_RESIDUAL`] of r; None where a step reduces it less than
     /// [`REFINEMENT_CONTRACTION`] or [`MAX_REFINEMENTS`] steps do not reach it.
-    fn refined(&self, stiffness: &Stiffness, release: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
+    fn refined(&self, product: impl Fn(&[[f64; 2]]) -> Vec<[f64; 2]>, release: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
         let on: Vec<usize> = (0..self.unknown.len()).filter(|&i| self.unknown[i][0] != usize::MAX).collect();
         let norm = |v: &[[f64; 2]]| on.iter().map(|&i| v[i][0] * v[i][0] + v[i][1] * v[i][1]).sum::<f64>().sqrt();
         let mut last = norm(release);
@@ -425,7 +433,7 @@ impl Patch {
         let mut du = self.solve(release);
         for step in 0..=MAX_REFINEMENTS {
             // Δu is zero outside the patch, so K'Δu is the patch's on its rows
-            let k_du = stiffness.apply(&du);
+            let k_du = product(&du);
             let mut residual = vec![[0.0; 2]; release.len()];
             for &i in &on {
                 residual[i] = [release[i][0] - k_du[i][0], release[i][1] - k_du[i][1]];
@@ -452,24 +460,31 @@ impl Solver {
     }
 
     /// Δu of `trial` (candidate c) for its release, and the displacement field, factorising
-    /// (or taking up the kept LUs) on the first trial of a failure. On patches: held at
+    /// (or taking up the kept LUs) on the first trial of a failure; a later trial of the same
+    /// failure (at another pressure) solves with the first's K' on patches (`first`), so that
+    /// its Δu is affine in the pressure. On patches: held at
     /// distance R, the release ½ rᵀΔu falls short of the whole model's by an amount that falls
     /// like 1/R (measured on the crack block: 0.47/R of its pressure in spacings, README
     /// 'Fracture energy'), so Δu = 2 Δu_R − Δu_{R/2} (Richardson) removes it; the field is
     /// Δu_R (the extrapolation jumps at R/2).
-    fn displacement(&mut self, trial: &mut Trial, c: usize) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
+    fn displacement(
+        &mut self,
+        trial: &mut Trial,
+        first: Option<&Simulation>,
+        c: usize,
+    ) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
         match self {
             Solver::Patches { radius, kept, patches } => {
                 if patches.is_none() {
                     let Some(new) = Patches::new(&trial.sim, c, *radius, kept.take())? else {
                         // a model smaller than the patch: solved whole
                         *self = Solver::Model(None);
-                        return self.displacement(trial, c);
+                        return self.displacement(trial, first, c);
                     };
                     *patches = Some(Box::new(new));
                 }
                 let patches = patches.as_mut().expect("made above");
-                let [near, far] = patches.solve(&trial.sim, &trial.release)?;
+                let [near, far] = patches.solve(first.unwrap_or(&trial.sim), &trial.release)?;
                 let extrapolated = near.iter().zip(&far).map(|(n, f)| [2.0 * f[0] - n[0], 2.0 * f[1] - n[1]]).collect();
                 Ok([extrapolated, far])
             }
@@ -594,8 +609,8 @@ pub fn release_rate(
     let mut solve = Solver::new(release_radius(at), kept);
     let mut a = fail_on_copy(at, c, from);
     let mut b = fail_on_copy(probe, c, to);
-    let [du_a, field_a] = solve.displacement(&mut a, c)?;
-    let [du_b, field_b] = solve.displacement(&mut b, c)?;
+    let [du_a, field_a] = solve.displacement(&mut a, None, c)?;
+    let [du_b, field_b] = solve.displacement(&mut b, Some(&a.sim), c)?;
     let dr: Vec<[f64; 2]> = a.release.iter().zip(&b.release).map(|(x, y)| [y[0] - x[0], y[1] - x[1]]).collect();
     let du: Vec<[f64; 2]> = du_a.iter().zip(&du_b).map(|(x, y)| [y[0] - x[0], y[1] - x[1]]).collect();
     let work = [0.5 * dot(&a.release, &du_a), 0.5 * (dot(&a.release, &du) + dot(&dr, &du_a)), 0.5 * dot(&dr, &du)];
@@ -624,7 +639,7 @@ pub fn release_rate_now(
 ) -> Result<(f64, Prediction, Option<PatchFactors>), SolverError> {
     let mut trial = fail_on_copy(state, c, pressure);
     let mut solve = Solver::new(release_radius(state), kept);
-    let [du, field] = solve.displacement(&mut trial, c)?;
+    let [du, field] = solve.displacement(&mut trial, None, c)?;
     let u = stored(state, &trial.failed, |_, s| *s);
     let g = (0.5 * dot(&trial.release, &du) + u) / state.model.particles.volume[c].sqrt();
     Ok((g, sparse(&field), solve.factors()))
@@ -744,11 +759,12 @@ mod tests {
         // K''s own LU, to round-off
         let changed = chain(n, 1e9 * (1.0 + 1e-5), 1e7);
         let fresh = Patch::new(&changed, &rows, 0, 1.0, [0.0; 2]).unwrap().solve(&release);
-        let refined = kept.refined(&changed, &release).expect("a small change converges");
+        let refined = kept.refined(|u| changed.apply(u), &release).expect("a small change converges");
         let scale = fresh.iter().map(|u| u[0].hypot(u[1])).fold(0.0, f64::max);
         let error = fresh.iter().zip(&refined).map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
         assert!(error <= 1e-12 * scale, "refined differs from the fresh LU's solve by {error:e} of {scale:e}");
         // K' changed by a tenth: the kept LUs are given up
-        assert!(kept.refined(&chain(n, 1.1e9, 1e7), &release).is_none());
+        let far = chain(n, 1.1e9, 1e7);
+        assert!(kept.refined(|u| far.apply(u), &release).is_none());
     }
 }

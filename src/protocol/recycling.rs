@@ -188,8 +188,9 @@ pub fn gmres(
     let mut x = vec![0.0; b.len()];
     let mut done = 0;
     while done < max_iterations {
-        let kx = apply(&x);
-        let mut r: Vec<f64> = b.iter().zip(&kx).map(|(b, k)| b - k).collect();
+        // x is zero before the first cycle: r = b without a product with K
+        let mut r: Vec<f64> =
+            if done == 0 { b.to_vec() } else { b.iter().zip(&apply(&x)).map(|(b, k)| b - k).collect() };
         // the least-squares correction in the recycled space
         let a = recycled.project_out(&mut r);
         recycled.add_to(&mut x, &a);

@@ -34,7 +34,7 @@ use super::model::Model;
 use super::neighbours::{NeighbourList, RebuildPolicy, cell_list};
 use super::particles::{FailureMode, Group, Particles, Phase, PointState};
 use super::rows;
-use super::stiffness::{self, Stiffness, StiffnessInput};
+use super::stiffness::{self, ProductPlan, Stiffness, StiffnessInput};
 use super::stress::Stress;
 use super::tensor2::{IDENTITY, Mat2, ZERO, spectral_norm};
 use crate::config::{InSitu, Kinematics, Layout, Mode, WaterForm};
@@ -1115,20 +1115,54 @@ impl Simulation {
         self.stiffness_with(compact, false, None)
     }
 
+    /// The plan of products by K on the rows flagged in `rows` (None: all rows), for
+    /// [`Simulation::stiffness_product`].
+    pub fn stiffness_product_plan(&self, rows: Option<&[bool]>) -> ProductPlan {
+        self.with_stiffness_input(false, true, rows, Some(&[]), ProductPlan::new)
+    }
+
+    /// K u on the rows of `plan` (the others zero) without assembling K
+    /// ([`stiffness::product`]): the product [`Simulation::stiffness_rows`] would give, to
+    /// round-off, at a fraction of the cost where a patch needs a few products.
+    pub fn stiffness_product(&self, plan: &ProductPlan, u: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        self.with_stiffness_input(false, true, None, Some(plan.reads_moduli_of()), |input| {
+            stiffness::product(input, plan, u)
+        })
+    }
+
     fn stiffness_with(&self, compact: bool, unsymmetric: bool, rows: Option<&[bool]>) -> Stiffness {
+        self.with_stiffness_input(compact, unsymmetric, rows, None, stiffness::assemble)
+    }
+
+    /// `f` of the [`StiffnessInput`] of the current state, the bulk tangent evaluated at the
+    /// particles `moduli_at` (zero elsewhere; None: everywhere).
+    fn with_stiffness_input<T>(
+        &self,
+        compact: bool,
+        unsymmetric: bool,
+        rows: Option<&[bool]>,
+        moduli_at: Option<&[usize]>,
+        f: impl FnOnce(&StiffnessInput) -> T,
+    ) -> T {
         let p = &self.model.particles;
-        let bulk_tangent: Vec<f64> = (0..p.len())
-            .map(|i| {
-                if p.phase[i] != Phase::Solid {
-                    return 0.0;
-                }
-                let eos = &self.model.materials[p.material[i] as usize].spec.eos;
-                let ratio = p.density[i] / p.reference_density[i];
-                let e = p.energy[i];
-                ratio * mie_gruneisen_tangent(eos, p.bulk_modulus[i], ratio - 1.0, p.reference_density[i], e)
-            })
-            .collect();
-        stiffness::assemble(&StiffnessInput {
+        let tangent = |i: usize| {
+            if p.phase[i] != Phase::Solid {
+                return 0.0;
+            }
+            let eos = &self.model.materials[p.material[i] as usize].spec.eos;
+            let ratio = p.density[i] / p.reference_density[i];
+            let e = p.energy[i];
+            ratio * mie_gruneisen_tangent(eos, p.bulk_modulus[i], ratio - 1.0, p.reference_density[i], e)
+        };
+        let bulk_tangent: Vec<f64> = match moduli_at {
+            None => (0..p.len()).map(tangent).collect(),
+            Some(at) => {
+                let mut values = vec![0.0; p.len()];
+                at.iter().for_each(|&i| values[i] = tangent(i));
+                values
+            }
+        };
+        f(&StiffnessInput {
             phase: &p.phase,
             shear_modulus: &p.shear_modulus,
             bulk_tangent: &bulk_tangent,

@@ -392,6 +392,25 @@ impl StiffnessInput<'_> {
             .collect()
     }
 
+    /// The pairs of i that the hourglass control couples (solid particles, not cut, inside the
+    /// support): (j, r = x_j − x_i in the kernel configuration, the pair coefficient c_ij).
+    fn hourglass_pairs(&self, i: usize) -> impl Iterator<Item = (usize, [f64; 2], f64)> + '_ {
+        let n = self.particles();
+        let vol_i = self.point_states[i].volume;
+        let start = self.neighbours.offsets[i];
+        self.neighbours.of(i).iter().enumerate().filter_map(move |(k, &j)| {
+            let (j, pair) = (j as usize, start + k);
+            let w = self.pair_kernel[pair].1;
+            if j >= n || w == 0.0 || self.pair_crack[pair] != 0 || !self.solid(j) {
+                return None;
+            }
+            let kp = self.kernel_points;
+            let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
+            let sm = self.shear_modulus;
+            Some((j, r, pair_coefficient(sm[i], sm[j], vol_i, self.point_states[j].volume, w, r)))
+        })
+    }
+
     /// Hourglass direct force and stress of i as rows: `direct[a]` and `stress[a][b]` are the
     /// coefficients of u_m[a] (the mismatch e_ij[a] involves only component a).
     fn hourglass_rows(
@@ -401,20 +420,8 @@ impl StiffnessInput<'_> {
         acc: &mut Accumulator<([f64; 2], Block)>,
     ) -> (Row<[f64; 2]>, Row<Block>) {
         let alpha = self.hourglass;
-        let n = self.particles();
-        let vol_i = self.point_states[i].volume;
-        let scale = -alpha / (2.0 * vol_i);
-        let start = self.neighbours.offsets[i];
-        for (k, &j) in self.neighbours.of(i).iter().enumerate() {
-            let (j, pair) = (j as usize, start + k);
-            let w = self.pair_kernel[pair].1;
-            if j >= n || w == 0.0 || self.pair_crack[pair] != 0 || !self.solid(j) {
-                continue;
-            }
-            let kp = self.kernel_points;
-            let r = [kp[j][0] - kp[i][0], kp[j][1] - kp[i][1]];
-            let sm = self.shear_modulus;
-            let c = pair_coefficient(sm[i], sm[j], vol_i, self.point_states[j].volume, w, r);
+        let scale = -alpha / (2.0 * self.point_states[i].volume);
+        for (j, r, c) in self.hourglass_pairs(i) {
             // e_ij[a] = u_j[a] − u_i[a] − ½ Σ_b (∇u_i + ∇u_j)[a][b] r_b
             let mut add = |m: usize, e: [f64; 2]| {
                 let (direct, stress) = acc.at(m);
@@ -465,6 +472,42 @@ impl StiffnessInput<'_> {
         row.iter_mut().for_each(|e| e.1 /= weight);
         (row, weight)
     }
+
+    /// The carrier-load sensitivity of every wanted row ([`LoadRow`]) and whether a carrier
+    /// is within two rows (else the own stress balances): a particle with carriers follows
+    /// its own traction ghosts, one without takes its carrier-loaded neighbours' mean (the
+    /// force pass's second row). `one_ring` and `wanted` as [`StiffnessInput::rings`] gives
+    /// them (None: all).
+    fn load_rows(&self, one_ring: Option<&[usize]>, wanted: Option<&[usize]>) -> Vec<(LoadRow, bool)> {
+        let n = self.particles();
+        let own = rows::map(n, one_ring, |i| if self.solid(i) { self.own_carrier_row(i) } else { Default::default() });
+        let own: Vec<(LoadRow, f64)> = rows::spread(n, one_ring, own, Default::default());
+        let load: Vec<(LoadRow, bool)> = rows::map(n, wanted, |i| {
+            if !self.solid(i) || own[i].1 > 0.0 {
+                return (own[i].0.clone(), true);
+            }
+            let start = self.neighbours.offsets[i];
+            let (mut row, mut total) = (Vec::new(), 0.0);
+            for (k, &j) in self.neighbours.of(i).iter().enumerate() {
+                let j = j as usize;
+                if j >= n || own[j].1 <= 0.0 || !self.solid(j) {
+                    continue;
+                }
+                // as the force pass's second row: a neighbour outside the support (W = 0)
+                // adds no load, so the row has entries only where the total weight is positive
+                let w = self.pair_kernel[start + k].1;
+                if w == 0.0 {
+                    continue;
+                }
+                total += w;
+                row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
+            }
+            row.iter_mut().for_each(|e| e.1 /= total);
+            (row, total > 0.0)
+        });
+        // a row not computed has no carrier load of its own: its own stress balances
+        rows::spread(n, wanted, load, (Vec::new(), true))
+    }
 }
 
 /// Assembles K = −∂f/∂u at the current state (see the module docs).
@@ -507,35 +550,7 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
     } else {
         vec![Default::default(); n]
     };
-    let own = rows::map(n, one_ring, |i| if input.solid(i) { input.own_carrier_row(i) } else { Default::default() });
-    let own: Vec<(LoadRow, f64)> = rows::spread(n, one_ring, own, Default::default());
-    // second row: particles without carriers take their carrier-loaded neighbours' mean;
-    // the flag says whether a carrier is within two rows (else the own stress balances)
-    let load: Vec<(LoadRow, bool)> = rows::map(n, wanted, |i| {
-        if !input.solid(i) || own[i].1 > 0.0 {
-            return (own[i].0.clone(), true);
-        }
-        let start = input.neighbours.offsets[i];
-        let (mut row, mut total) = (Vec::new(), 0.0);
-        for (k, &j) in input.neighbours.of(i).iter().enumerate() {
-            let j = j as usize;
-            if j >= n || own[j].1 <= 0.0 || !input.solid(j) {
-                continue;
-            }
-            // as the force pass's second row: a neighbour outside the support (W = 0) adds no
-            // load, so the row has entries only where the total weight is positive
-            let w = input.pair_kernel[start + k].1;
-            if w == 0.0 {
-                continue;
-            }
-            total += w;
-            row.extend(own[j].0.iter().map(|&(s, o, comp)| (s, w * o, comp)));
-        }
-        row.iter_mut().for_each(|e| e.1 /= total);
-        (row, total > 0.0)
-    });
-    // a row not computed has no carrier load of its own: its own stress balances
-    let load = rows::spread(n, wanted, load, (Vec::new(), true));
+    let load = input.load_rows(one_ring, wanted);
     let blocks_by_row: Vec<Row<Block>> = rows::map_init(
         n,
         wanted,
@@ -630,6 +645,185 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
         offsets.push(columns.len());
     }
     Stiffness { offsets, columns, blocks }
+}
+
+/// What products by K on some rows read besides u, made once for a patch's few products
+/// ([`product`]): the wanted rows, the particles within one and two neighbour rings of them
+/// (whose stress, hourglass and gradient values the rows read), a numbering of the two
+/// rings, and the rows' carrier loads.
+pub struct ProductPlan {
+    wanted: Vec<usize>,
+    one_ring: Vec<usize>,
+    two_rings: Vec<usize>,
+    /// Position of each particle in `two_rings` (`u32::MAX` where absent).
+    local: Vec<u32>,
+    /// The carrier loads of the wanted rows ([`StiffnessInput::load_rows`]), in their order.
+    load: Vec<(LoadRow, bool)>,
+}
+
+impl ProductPlan {
+    /// The plan of `input`'s rows (all where `input.rows` is None). Reads the topology only
+    /// (neighbours, ghosts, kernel weights), not the moduli.
+    pub fn new(input: &StiffnessInput) -> ProductPlan {
+        let n = input.particles();
+        let [one_ring, two_rings] = input.rings().unwrap_or_else(|| [(0..n).collect(), (0..n).collect()]);
+        let wanted = input.rows.map_or_else(|| (0..n).collect(), rows::listed);
+        let mut local = vec![u32::MAX; n];
+        for (k, &i) in two_rings.iter().enumerate() {
+            local[i] = k as u32;
+        }
+        let all = input.load_rows(Some(&one_ring), Some(&wanted));
+        let load = wanted.iter().map(|&i| all[i].clone()).collect();
+        ProductPlan { wanted, one_ring, two_rings, local, load }
+    }
+
+    /// The particles whose bulk tangent the products read.
+    pub fn reads_moduli_of(&self) -> &[usize] {
+        &self.two_rings
+    }
+}
+
+/// K u without assembling K: the chain of [`assemble`] (gradient → stress and hourglass →
+/// force) applied to u particle by particle, on the wanted rows of `plan` (the others zero),
+/// the intermediate values only where those read them. The same product as the assembled
+/// K's [`Stiffness::apply`] but for the order of the sums (round-off), at the cost of two
+/// passes over the pairs of the rows' two rings instead of the rows' blocks.
+pub fn product(input: &StiffnessInput, plan: &ProductPlan, u: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = input.particles();
+    let ghosts = input.ghosts;
+    let at = |i: usize| plan.local[i] as usize;
+    // ∇u_i of the velocity (stress) and position (hourglass) images of the neighbours
+    let gradients: Vec<(Mat2, Mat2)> = plan
+        .two_rings
+        .par_iter()
+        .map(|&i| {
+            let (mut velocity, mut position) = ([[0.0; 2]; 2], [[0.0; 2]; 2]);
+            if !input.solid(i) {
+                return (velocity, position);
+            }
+            let li = input.correction[i];
+            for (pair, j) in input.solid_pairs(i) {
+                let a = apply(&li, input.pair_kernel[pair].0);
+                let vol = input.point_states[j].volume;
+                let (m, sv, sx) = point_source(ghosts, n, j);
+                for r in 0..2 {
+                    for b in 0..2 {
+                        velocity[r][b] += vol * a[b] * (sv[r] * u[m][r] - u[i][r]);
+                        position[r][b] += vol * a[b] * (sx[r] * u[m][r] - u[i][r]);
+                    }
+                }
+            }
+            (velocity, position)
+        })
+        .collect();
+    // δσ_i = D_i : sym ∇u_i as (xx, yy, xy)
+    let stress: Vec<[f64; 3]> = plan
+        .two_rings
+        .par_iter()
+        .zip(&gradients)
+        .map(|(&i, gradient)| {
+            if !input.solid(i) {
+                return [0.0; 3];
+            }
+            let (g, k) = (input.shear_modulus[i], input.bulk_tangent[i]);
+            let (normal, lateral) = (k + 4.0 / 3.0 * g, k - 2.0 / 3.0 * g);
+            let mut e = gradient.0;
+            if let Some(Some(map)) = input.interface_strain.get(i).filter(|_| input.unsymmetric) {
+                e = map.own_gradient(e);
+            }
+            [normal * e[0][0] + lateral * e[1][1], lateral * e[0][0] + normal * e[1][1], g * (e[0][1] + e[1][0])]
+        })
+        .collect();
+    // the hourglass direct force Σ c e_ij and stress −α/(2V_i) Σ c e_ij ⊗ r of each particle
+    // of the first ring (numbered as the two rings, zero on the second)
+    let mut hourglass: Vec<([f64; 2], Mat2)> = vec![Default::default(); plan.two_rings.len()];
+    if input.hourglass > 0.0 {
+        let terms: Vec<([f64; 2], Mat2)> = plan
+            .one_ring
+            .par_iter()
+            .map(|&i| {
+                let (mut direct, mut moment) = ([0.0; 2], [[0.0; 2]; 2]);
+                if !input.solid(i) {
+                    return (direct, moment);
+                }
+                let alpha = input.hourglass;
+                let scale = -alpha / (2.0 * input.point_states[i].volume);
+                for (j, r, c) in input.hourglass_pairs(i) {
+                    let (gi, gj) = (gradients[at(i)].1, gradients[at(j)].1);
+                    for a in 0..2 {
+                        let mean = 0.5 * ((gi[a][0] + gj[a][0]) * r[0] + (gi[a][1] + gj[a][1]) * r[1]);
+                        let e = u[j][a] - u[i][a] - mean;
+                        direct[a] += alpha * c * e;
+                        for b in 0..2 {
+                            moment[a][b] += scale * c * e * r[b];
+                        }
+                    }
+                }
+                (direct, moment)
+            })
+            .collect();
+        for (&i, term) in plan.one_ring.iter().zip(terms) {
+            hourglass[at(i)] = term;
+        }
+    }
+    let traction =
+        |s: &[f64; 3], v: [f64; 2], shear: f64| [s[0] * v[0] + shear * s[2] * v[1], shear * s[2] * v[0] + s[1] * v[1]];
+    let force: Vec<[f64; 2]> = plan
+        .wanted
+        .par_iter()
+        .zip(&plan.load)
+        .map(|(&i, (load_row, carried))| {
+            let mut f = [0.0; 2];
+            if !input.solid(i) {
+                return f;
+            }
+            let mut add = |v: [f64; 2]| {
+                f[0] += v[0];
+                f[1] += v[1];
+            };
+            let li = input.correction[i];
+            let vol_i = input.point_states[i].volume;
+            let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
+            for (pair, j) in input.solid_pairs(i) {
+                let g = input.pair_kernel[pair].0;
+                let lj = point_correction(input.correction, ghosts, j);
+                let vv = vol_i * input.point_states[j].volume;
+                let (a, b) = (apply(&li, g), apply(&lj, g));
+                for k in 0..2 {
+                    own_sum[k] += vv * a[k];
+                    deficiency[k] += vv * (a[k] + b[k]);
+                }
+                let vb = [vv * b[0], vv * b[1]];
+                let (source, velocity_sign, reflect) = point_source(ghosts, n, j);
+                let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
+                add(traction(&stress[at(source)], vb, shear));
+                if input.hourglass > 0.0 && !input.compact {
+                    let h = hourglass[at(source)].1;
+                    let map = |a: usize, b: usize| if j < n { 1.0 } else { velocity_sign[a] * reflect[b] };
+                    add([0, 1].map(|a| map(a, 0) * h[a][0] * vb[0] + map(a, 1) * h[a][1] * vb[1]));
+                }
+            }
+            add(traction(&stress[at(i)], own_sum, 1.0));
+            if input.hourglass > 0.0 {
+                let (d, h) = hourglass[at(i)];
+                add([0, 1].map(|a| h[a][0] * own_sum[0] + h[a][1] * own_sum[1] + d[a]));
+            }
+            if !carried && input.unsymmetric {
+                add(traction(&stress[at(i)], [-deficiency[0], -deficiency[1]], 1.0));
+            }
+            for &(s, weight, comp) in load_row.iter().filter(|_| input.unsymmetric) {
+                let direction = if comp == 0 { [deficiency[0], 0.0] } else { [0.0, deficiency[1]] };
+                let st = stress[at(s as usize)][comp];
+                add([-weight * st * direction[0], -weight * st * direction[1]]);
+            }
+            [-f[0], -f[1]]
+        })
+        .collect();
+    let mut out = vec![[0.0; 2]; n];
+    for (&i, f) in plan.wanted.iter().zip(force) {
+        out[i] = f;
+    }
+    out
 }
 
 #[cfg(test)]
