@@ -39,7 +39,7 @@ use serde::Serialize;
 use super::direct::{Factorised, ROUND_OFF_RESIDUAL, remove_modes};
 use super::pressurization::{Criterion, Event, Failing, apply_failures, apply_failures_near, with_debris};
 use crate::sph::particles::{FailureMode, Phase};
-use crate::sph::stiffness::Stiffness;
+use crate::sph::stiffness::{ProductPlan, Stiffness};
 use crate::sph::stress::Stress;
 use crate::sph::{Simulation, SolverError};
 
@@ -256,6 +256,8 @@ struct Patches {
     radius: f64,
     rows: [Vec<bool>; 2],
     stiffness: Option<Stiffness>,
+    /// The plans of the products by K' on the inner and the outer patch, once refined.
+    plans: Option<[ProductPlan; 2]>,
     factors: PatchFactors,
     fresh: bool,
 }
@@ -297,7 +299,7 @@ impl Patches {
                 (Some(stiffness), factors, true)
             }
         };
-        Ok(Some(Patches { c, radius, rows, stiffness, factors, fresh }))
+        Ok(Some(Patches { c, radius, rows, stiffness, plans: None, factors, fresh }))
     }
 
     /// The LUs of the inner and the outer patch's K'.
@@ -318,7 +320,9 @@ impl Patches {
     fn solve(&mut self, made_on: &Simulation, release: &[[f64; 2]]) -> Result<[Vec<[f64; 2]>; 2], SolverError> {
         if !self.fresh {
             let [inner, outer] = &*self.factors.0;
-            let plans = [0, 1].map(|k| made_on.stiffness_product_plan(Some(&self.rows[k])));
+            let rows = &self.rows;
+            let plans =
+                self.plans.get_or_insert_with(|| [0, 1].map(|k| made_on.stiffness_product_plan(Some(&rows[k]))));
             if let (Some(near), Some(far)) = (
                 inner.refined(|du| made_on.stiffness_product(&plans[0], du), release),
                 outer.refined(|du| made_on.stiffness_product(&plans[1], du), release),

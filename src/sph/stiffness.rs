@@ -269,6 +269,33 @@ impl<T: Copy + Default> Accumulator<T> {
     }
 }
 
+/// A solid pair (i, j) as the force row of i reads it.
+struct ForcePair {
+    /// V_i V_j.
+    volumes: f64,
+    /// L_i ∇W_ij and L_j ∇W_ij.
+    corrected: [[f64; 2]; 2],
+    /// The particle whose stress and hourglass values point j carries (a ghost's source).
+    source: usize,
+    /// The sign of that shear stress at j.
+    shear: f64,
+    /// The sign of each hourglass stress component at j (a ghost's mirror images).
+    map: [[f64; 2]; 2],
+}
+
+impl ForcePair {
+    /// Adds V_i V_j L_i ∇W to `own_sum` and V_i V_j (L_i + L_j) ∇W to `deficiency`; returns
+    /// V_i V_j L_j ∇W, the weight of j's stress in the force on i.
+    fn add_sums(&self, own_sum: &mut [f64; 2], deficiency: &mut [f64; 2]) -> [f64; 2] {
+        let ([a, b], vv) = (self.corrected, self.volumes);
+        for k in 0..2 {
+            own_sum[k] += vv * a[k];
+            deficiency[k] += vv * (a[k] + b[k]);
+        }
+        [vv * b[0], vv * b[1]]
+    }
+}
+
 /// Where a solid neighbour point's displacement comes from: its particle and the sign of
 /// each component for the velocity (stress) and the position (hourglass) of the point.
 fn point_source(ghosts: &[Ghost], n: usize, j: usize) -> (usize, [f64; 2], [f64; 2]) {
@@ -392,6 +419,24 @@ impl StiffnessInput<'_> {
             .collect()
     }
 
+    /// The solid pairs of i as its force row reads them.
+    fn force_pairs(&self, i: usize) -> impl Iterator<Item = ForcePair> + '_ {
+        let (n, li, vol_i) = (self.particles(), self.correction[i], self.point_states[i].volume);
+        self.solid_pairs(i).map(move |(pair, j)| {
+            let g = self.pair_kernel[pair].0;
+            let lj = point_correction(self.correction, self.ghosts, j);
+            let (source, velocity_sign, reflect) = point_source(self.ghosts, n, j);
+            let map = if j < n { [[1.0; 2]; 2] } else { [0, 1].map(|a| [0, 1].map(|b| velocity_sign[a] * reflect[b])) };
+            ForcePair {
+                volumes: vol_i * self.point_states[j].volume,
+                corrected: [apply(&li, g), apply(&lj, g)],
+                source,
+                shear: if j < n { 1.0 } else { self.ghosts[j - n].shear_sign },
+                map,
+            }
+        })
+    }
+
     /// The pairs of i that the hourglass control couples (solid particles, not cut, inside the
     /// support): (j, r = x_j − x_i in the kernel configuration, the pair coefficient c_ij).
     fn hourglass_pairs(&self, i: usize) -> impl Iterator<Item = (usize, [f64; 2], f64)> + '_ {
@@ -513,7 +558,6 @@ impl StiffnessInput<'_> {
 /// Assembles K = −∂f/∂u at the current state (see the module docs).
 pub fn assemble(input: &StiffnessInput) -> Stiffness {
     let n = input.particles();
-    let ghosts = input.ghosts;
     // each pass over the rows that the wanted ones read it at (None: all)
     let rings = input.rings();
     let (one_ring, two_rings) = match &rings {
@@ -559,8 +603,6 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
             if !input.solid(i) {
                 return Vec::new();
             }
-            let li = input.correction[i];
-            let vol_i = input.point_states[i].volume;
             // ∂f_i/∂u_m, negated at the end
             let add_stress = |acc: &mut Accumulator<Block>, row: &Row<[[f64; 2]; 3]>, v: [f64; 2], shear: f64| {
                 for &(m, s) in row {
@@ -580,26 +622,11 @@ pub fn assemble(input: &StiffnessInput) -> Stiffness {
                 }
             };
             let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
-            for (pair, j) in input.solid_pairs(i) {
-                let g = input.pair_kernel[pair].0;
-                let lj = point_correction(input.correction, ghosts, j);
-                let vv = vol_i * input.point_states[j].volume;
-                let (a, b) = (apply(&li, g), apply(&lj, g));
-                for k in 0..2 {
-                    own_sum[k] += vv * a[k];
-                    deficiency[k] += vv * (a[k] + b[k]);
-                }
-                let vb = [vv * b[0], vv * b[1]];
-                let (source, velocity_sign, _) = point_source(ghosts, n, j);
-                let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
-                add_stress(acc, &stress[source], vb, shear);
+            for pair in input.force_pairs(i) {
+                let vb = pair.add_sums(&mut own_sum, &mut deficiency);
+                add_stress(acc, &stress[pair.source], vb, pair.shear);
                 if input.hourglass > 0.0 && !input.compact {
-                    let mut map = [[1.0; 2]; 2];
-                    if j >= n {
-                        let (_, _, reflect) = point_source(ghosts, n, j);
-                        map = [0, 1].map(|a| [0, 1].map(|b| velocity_sign[a] * reflect[b]));
-                    }
-                    add_hourglass(acc, &hourglass[source].1, vb, map);
+                    add_hourglass(acc, &hourglass[pair.source].1, vb, pair.map);
                 }
             }
             add_stress(acc, &stress[i], own_sum, 1.0);
@@ -781,26 +808,13 @@ pub fn product(input: &StiffnessInput, plan: &ProductPlan, u: &[[f64; 2]]) -> Ve
                 f[0] += v[0];
                 f[1] += v[1];
             };
-            let li = input.correction[i];
-            let vol_i = input.point_states[i].volume;
             let (mut own_sum, mut deficiency) = ([0.0; 2], [0.0; 2]);
-            for (pair, j) in input.solid_pairs(i) {
-                let g = input.pair_kernel[pair].0;
-                let lj = point_correction(input.correction, ghosts, j);
-                let vv = vol_i * input.point_states[j].volume;
-                let (a, b) = (apply(&li, g), apply(&lj, g));
-                for k in 0..2 {
-                    own_sum[k] += vv * a[k];
-                    deficiency[k] += vv * (a[k] + b[k]);
-                }
-                let vb = [vv * b[0], vv * b[1]];
-                let (source, velocity_sign, reflect) = point_source(ghosts, n, j);
-                let shear = if j < n { 1.0 } else { ghosts[j - n].shear_sign };
-                add(traction(&stress[at(source)], vb, shear));
+            for pair in input.force_pairs(i) {
+                let vb = pair.add_sums(&mut own_sum, &mut deficiency);
+                add(traction(&stress[at(pair.source)], vb, pair.shear));
                 if input.hourglass > 0.0 && !input.compact {
-                    let h = hourglass[at(source)].1;
-                    let map = |a: usize, b: usize| if j < n { 1.0 } else { velocity_sign[a] * reflect[b] };
-                    add([0, 1].map(|a| map(a, 0) * h[a][0] * vb[0] + map(a, 1) * h[a][1] * vb[1]));
+                    let (h, map) = (hourglass[at(pair.source)].1, pair.map);
+                    add([0, 1].map(|a| map[a][0] * h[a][0] * vb[0] + map[a][1] * h[a][1] * vb[1]));
                 }
             }
             add(traction(&stress[at(i)], own_sum, 1.0));
