@@ -352,7 +352,9 @@ fn run(name_or_path: &str, out: Option<PathBuf>, overrides: &[String], flags: Ru
         let stopped_in = tracker.stage;
         let interrupted = matches!(outcome.error, Some(SolverError::Interrupted { .. }));
         let mut last_good = None;
-        if outcome.error.is_some() {
+        // a run that ends in a loss of equilibrium keeps the last equilibrium state beside its own
+        let lost = outcome.fracture.as_ref().is_some_and(|f| f.lost_equilibrium.is_some());
+        if outcome.error.is_some() || lost {
             if interrupted {
                 writer.checkpoint(&sim);
             }
@@ -636,10 +638,11 @@ fn fracture_line(f: &FractureResult) -> String {
         let zone = r.zone.map_or(String::new(), |z| format!(" in the {}", z.name()));
         format!(", first failure {}{zone} at ({:.2}, {:.2}) m", r.mode, r.position[0], r.position[1])
     });
-    let failure = match (f.failure_pressure, &f.failed_through_before_pressurization) {
-        (_, Some(stage)) => format!("failed through before pressurization (stage {stage})"),
-        (Some(p), None) => format!("failure {}", pressure(p)),
-        (None, None) => format!("no failure through (stopped: {})", f.stopped_by),
+    let failure = match (f.failure_pressure, &f.failed_through_before_pressurization, &f.lost_equilibrium) {
+        (_, Some(stage), _) => format!("failed through before pressurization (stage {stage})"),
+        (Some(p), None, _) => format!("failure {}", pressure(p)),
+        (None, None, Some(lost)) => format!("no failure through: {} after {} failures", f.stopped_by, lost.failed),
+        (None, None, None) => format!("no failure through (stopped: {})", f.stopped_by),
     };
     let protocol = if dp > 0.0 { format!("Δp {} MPa", mpa(dp)) } else { "pressure by events".to_string() };
     let by_energy = f.failures.iter().filter(|r| r.criterion == "energy").count();
@@ -648,6 +651,12 @@ fn fracture_line(f: &FractureResult) -> String {
     } else {
         String::new()
     };
+    if let Some(lost) = f.lost_equilibrium.as_ref().filter(|l| l.pressure == 0.0) {
+        return format!(
+            "crushed before any water pressure: no equilibrium in stage {} after {} failures{growth}",
+            lost.stage, lost.failed
+        );
+    }
     format!("{initiation}{first}; {failure}; {protocol}{growth}")
 }
 
@@ -669,6 +678,9 @@ fn result_line(
             SolverError::Singular { stage, what, .. } => (stage.clone(), format!("singular stiffness ({what})")),
             SolverError::Loose { stage, particles, .. } => {
                 (stage.clone(), format!("{} particles held by almost nothing", particles.len()))
+            }
+            SolverError::LostEquilibrium { stage, failed, .. } => {
+                (stage.clone(), format!("no equilibrium after {failed} failures (a collapse)"))
             }
             SolverError::Stalled { stage, iterations, residual, tolerance, .. } => (
                 stage.clone(),
@@ -740,6 +752,7 @@ mod tests {
             failure_pressure: Some(1.6e6),
             failed_through_before_pressurization: None,
             failed_before_pressurization: 0,
+            lost_equilibrium: None,
             failures: Vec::new(),
             counts: Default::default(),
             curve: vec![(1.25e6, 1), (1.6e6, 30)],
@@ -782,6 +795,32 @@ mod tests {
         let first = e.first_failure.clone().unwrap();
         e.failures = vec![first.clone(), FailureRecord { criterion: "energy", release_rate: Some(140.0), ..first }];
         assert!(result_line(&[], Some(&e), None).ends_with("pressure by events; growth by energy (1 of 2 failures)"));
+        // a lining that lost its equilibrium: during the pressurization, or before any water
+        let (mut c, lost) = (
+            fracture(),
+            iksph::protocol::pressurization::LostEquilibrium {
+                stage: "operation p = 1.1000 MPa round 12".into(),
+                pressure: 1.1e6,
+                failed: 36,
+                reason: String::new(),
+            },
+        );
+        (c.protocol, c.pressure_step, c.failure_pressure) = ("events", 0.0, None);
+        c.stopped_by = "the lining lost its equilibrium at p = 1.1000 MPa (a collapse)".into();
+        c.lost_equilibrium = Some(lost.clone());
+        assert!(result_line(&[], Some(&c), None).ends_with(
+            "no failure through: the lining lost its equilibrium at p = 1.1000 MPa (a collapse) after 36 failures; \
+             pressure by events"
+        ));
+        c.lost_equilibrium = Some(iksph::protocol::pressurization::LostEquilibrium {
+            stage: "lining round 16".into(),
+            pressure: 0.0,
+            ..lost
+        });
+        assert_eq!(
+            result_line(&[], Some(&c), None),
+            "crushed before any water pressure: no equilibrium in stage lining round 16 after 36 failures"
+        );
     }
 
     #[test]

@@ -58,3 +58,50 @@ fn a_solver_stop_names_the_stage_and_the_reason() {
     assert!(result.starts_with("result: stopped in stage load: step limit 20, residual "), "{result}");
     assert!(result.contains("no last-good.vtu") || result.contains("last-good.vtu"), "{result}");
 }
+
+/// β = 0.7 in rock V crushes the homogeneous lining before any water pressure (cases.md,
+/// 'Stages'); on the 30 m model with coarse layers (dx 0.5 m, near_dx 0.15 m, 4 822 particles)
+/// the lining stage's failures leave a structure the direct solve finds no equilibrium for
+/// (measured: round 16, 32 failures, an increment of 0.065 spacings). The run ends there as a
+/// result, not a solver stop: exit 0, the output directory finished, the loss of equilibrium in
+/// `summary.json` with the last equilibrium state beside it.
+#[test]
+fn a_crushed_lining_ends_the_run_with_its_loss_of_equilibrium() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("crushed");
+    let out = Command::new(env!("CARGO_BIN_EXE_iksph"))
+        .args(["run", "lined-tunnel-fracture", "--quiet"])
+        .args(["--set", "domain.width=30.0", "--set", "domain.height=30.0"])
+        .args(["--set", "domain.dx=0.5", "--set", "domain.near_dx=0.15"])
+        .args(["--set", "case.stress_release_ratio=0.7", "--set", "materials.lining.weibull_shape=inf"])
+        .args([
+            "--set",
+            "materials.rock.E=1.0e9",
+            "--set",
+            "materials.rock.nu=0.38",
+            "--set",
+            "materials.rock.rho=2150.0",
+        ])
+        .args(["--set", "output.stage_snapshots=false", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let (_, result) = result_lines(&out);
+    assert!(out.status.success(), "{result}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        result.starts_with("result: crushed before any water pressure: no equilibrium in stage lining round "),
+        "{result}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "complete");
+    let f = &summary["fracture"];
+    let lost = &f["lost_equilibrium"];
+    assert_eq!(lost["pressure"], 0.0);
+    assert!(lost["stage"].as_str().unwrap().starts_with("lining round "), "{lost}");
+    let failed = lost["failed"].as_u64().unwrap();
+    assert!(failed > 0 && failed == f["failed_before_pressurization"].as_u64().unwrap(), "{f}");
+    assert!(f["initiation_pressure"].is_null() && f["failure_pressure"].is_null(), "{f}");
+    assert!(lost["reason"].as_str().unwrap().contains("a collapse"), "{lost}");
+    assert!(out_dir.join("last-good.vtu").is_file());
+}

@@ -49,6 +49,7 @@ use faer::traits::ComplexField;
 use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
+use super::anderson::Anderson;
 use super::correction::LocalCorrection;
 use super::ordering::nested_dissection;
 use super::recycling::{self, Recycled};
@@ -109,6 +110,11 @@ pub const CORRECTION_REACH: usize = 3;
 pub const MAX_CORRECTED_FRACTION: f64 = 0.25;
 /// Newton iterations per solve before the solve gives up.
 pub const MAX_ITERATIONS: u64 = 50;
+/// The ratio of successive Newton residuals above which the rest of a solve is Anderson
+/// accelerated ([`Anderson`]): K of an earlier kernel configuration gives linear convergence,
+/// at 0.02–0.3 per iteration on the base condition's runs (left as they are), at 0.9–0.93 where
+/// failures have left a near-mechanism (rock V, β = 0.7), which stalled the solve before.
+pub const SLOW_CONVERGENCE: f64 = 0.5;
 /// Asymmetry max |K − Kᵀ| / max |K| below which K is factorised by Cholesky.
 pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 /// The factorisation label of GMRES on K preconditioned by the Cholesky factor of the compact
@@ -165,7 +171,8 @@ pub struct DirectReport {
     pub linear_iterations: usize,
     /// ‖f − K u‖/‖f‖ of the last linear solve.
     pub linear_residual: f64,
-    /// The particle that the last Newton increment moved most, and by how much (m).
+    /// The particle that a Newton increment moved most, and by how much (m): the largest of
+    /// the solve's increments.
     pub largest_increment: Option<(usize, f64)>,
     /// Assembly of K (s).
     pub assembly_s: f64,
@@ -910,32 +917,42 @@ impl Factorised {
         let (mut iterations, mut linear_iterations, mut stalled) = (0, 0, 0);
         let (mut largest_increment, mut last_increment) = (None, None);
         let target = NEWTON_TARGET_FRACTION * ROUND_OFF_RESIDUAL * reference;
+        let (mut anderson, mut accelerate) = (Anderson::default(), false);
         while residual > ROUND_OFF_RESIDUAL && iterations < MAX_ITERATIONS && stalled < 2 {
-            let (du, gmres) = match self.increment(&force, target) {
+            let (proposed, gmres) = match self.increment(&force, target) {
                 Some(increment) => increment,
                 None => {
                     linear_iterations += STALE_FACTOR_ITERATIONS;
                     self.refactor(sim, stage)?;
+                    anderson.reset();
                     self.increment(&force, target).expect("K's own factor gives an increment")
                 }
             };
             linear_iterations += gmres;
             self.most_linear_iterations = self.most_linear_iterations.max(gmres);
-            if du.iter().flatten().any(|v| !v.is_finite()) {
+            if proposed.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(singular(sim, stage, &[], "the solve gave a non-finite displacement"));
             }
+            let du = anderson.step(&proposed, accelerate);
             if detect_loose {
                 let (particles, strain) = loose_particles(sim, &du);
                 if !particles.is_empty() {
                     return Err(SolverError::Loose { stage: stage.to_string(), particles, strain });
                 }
             }
-            largest_increment = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
+            let largest = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
+            if largest.map(|l| l.1) > largest_increment.map(|l: (usize, f64)| l.1) {
+                largest_increment = largest;
+            }
             sim.apply_displacement(&du)?;
             iterations += 1;
             let applied = std::mem::replace(&mut force, self.balanced_force(sim));
-            last_increment = Some((applied, du));
+            last_increment = Some((applied, proposed));
             let next = norm(&force) / reference;
+            if next > residual {
+                anderson.reset();
+            }
+            accelerate |= next > SLOW_CONVERGENCE * residual;
             stalled = if next > 0.9 * residual { stalled + 1 } else { 0 };
             residual = next;
             report(sim, residual, norm(&force))?;

@@ -4,6 +4,7 @@
 //! water coupling. Everything here drives an [`sph::Simulation`](crate::sph::Simulation);
 //! nothing in `sph` depends on it.
 
+pub mod anderson;
 pub mod correction;
 pub mod direct;
 pub mod energy;
@@ -90,7 +91,14 @@ pub fn run(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutcome {
         }
         Ok(())
     })();
-    RunOutcome { stages: summaries, error: result.err(), fracture: fracturing.map(|f| f.result) }
+    let error = match (result, fracturing.as_mut()) {
+        (Err(lost @ SolverError::LostEquilibrium { .. }), Some(fr)) => {
+            fr.lost_equilibrium(&lost);
+            None
+        }
+        (result, _) => result.err(),
+    };
+    RunOutcome { stages: summaries, error, fracture: fracturing.map(|f| f.result) }
 }
 
 /// Applies stage k's actions: the first stage's on the model as built, later ones as

@@ -45,6 +45,20 @@ pub struct FailureRecord {
     pub zone: Option<LiningZone>,
 }
 
+/// The end of a run whose failures left a structure that cannot carry its load
+/// ([`SolverError::LostEquilibrium`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LostEquilibrium {
+    /// The stage (the round's label).
+    pub stage: String,
+    /// Internal water pressure (Pa; 0 before pressurization).
+    pub pressure: f64,
+    /// Particles failed by then.
+    pub failed: usize,
+    /// The solver's account (the increment, the particle, the residual).
+    pub reason: String,
+}
+
 /// Failed-particle counts of one zone.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct ModeCounts {
@@ -80,6 +94,8 @@ pub struct FractureResult {
     pub failed_through_before_pressurization: Option<String>,
     /// Particles that failed before pressurization.
     pub failed_before_pressurization: usize,
+    /// Where the failed lining lost its equilibrium (a collapse), if it did: the run ends there.
+    pub lost_equilibrium: Option<LostEquilibrium>,
     /// Every failure in order.
     pub failures: Vec<FailureRecord>,
     /// Counts per lining zone ("all" for cases without zones) and mode.
@@ -837,6 +853,23 @@ impl Fracturing {
             return false;
         }
         true
+    }
+
+    /// Records that the failed lining lost its equilibrium (`lost`, a
+    /// [`SolverError::LostEquilibrium`]) at the current pressure: the run ends there.
+    pub fn lost_equilibrium(&mut self, lost: &SolverError) {
+        let SolverError::LostEquilibrium { stage, failed, .. } = lost else { return };
+        self.result.stopped_by = if self.pressure > 0.0 {
+            format!("the lining lost its equilibrium at p = {:.4} MPa (a collapse)", self.pressure / 1e6)
+        } else {
+            format!("the lining lost its equilibrium in stage {stage} before any water pressure (crushed)")
+        };
+        self.result.lost_equilibrium = Some(LostEquilibrium {
+            stage: stage.clone(),
+            pressure: self.pressure,
+            failed: *failed,
+            reason: lost.to_string(),
+        });
     }
 
     /// Records that the lining failed through in a stage before pressurization.

@@ -73,6 +73,9 @@ impl Relaxer {
         }
         observer.stage_finished(sim, &summary);
         if !summary.converged && summary.method == "direct" {
+            if let Some(lost) = summary.direct.as_ref().and_then(|d| lost_equilibrium(sim, &summary, d)) {
+                return Err(lost);
+            }
             return Err(SolverError::Stalled {
                 stage: summary.name,
                 iterations: summary.steps,
@@ -310,6 +313,39 @@ impl Relaxer {
 /// Why Newton iterations after failures stall where no setting is out of range: the last
 /// increment moved one particle far more than the model's strain would (a near-mechanism that
 /// the failures left, K near-singular there), or GMRES no longer solved K.
+/// The Newton increment, in spacings √V of the particle it moved most, from which a stalled
+/// solve after failures counts as a loss of equilibrium ([`SolverError::LostEquilibrium`]), as
+/// a load step of a nonlinear FE analysis that finds no equilibrium reads as a collapse. A
+/// round after failures releases the stress of a few particles (strains below 1e-3); where
+/// the rest carries the load, the response stays small and decays away from them. Measured,
+/// the largest increment of a converged round: 1.3e-3 spacings (the base condition's Weibull
+/// run, dx 0.3 m), 1.8e-3 (rock V's lining stage), growing to 0.2–0.43 in the last rounds
+/// before a lining is crushed; of the stalled rounds: 0.065–0.87 spacings (docs/method.md
+/// 'Loss of equilibrium'). A stall below this stays [`SolverError::Stalled`], a solver failure.
+pub const COLLAPSE_INCREMENT: f64 = 0.02;
+
+/// The loss of equilibrium that a stalled direct solve after failures shows: an increment of
+/// [`COLLAPSE_INCREMENT`] spacings or more.
+fn lost_equilibrium(
+    sim: &Simulation,
+    summary: &StageSummary,
+    direct: &super::direct::DirectReport,
+) -> Option<SolverError> {
+    let p = &sim.model.particles;
+    let failed = p.failure.iter().filter(|f| **f != crate::sph::particles::FailureMode::None).count();
+    let (particle, increment) = direct.largest_increment?;
+    let spacing = p.volume[particle].sqrt();
+    (failed > 0 && increment >= COLLAPSE_INCREMENT * spacing).then(|| SolverError::LostEquilibrium {
+        stage: summary.name.clone(),
+        failed,
+        particle,
+        position: p.position[particle],
+        increment,
+        spacing,
+        residual: summary.residual,
+    })
+}
+
 fn near_mechanism(sim: &Simulation, direct: &super::direct::DirectReport) -> Option<String> {
     let p = &sim.model.particles;
     let failed = p.failure.iter().filter(|f| **f != crate::sph::particles::FailureMode::None).count();
@@ -319,7 +355,7 @@ fn near_mechanism(sim: &Simulation, direct: &super::direct::DirectReport) -> Opt
     let (particle, moved) = direct.largest_increment?;
     let at = p.position[particle];
     Some(format!(
-        "a near-mechanism left by {failed} failed particles: the last Newton increment moved particle {particle} at \
+        "a near-mechanism left by {failed} failed particles: a Newton increment moved particle {particle} at \
          ({:.3}, {:.3}) m by {moved:.3e} m (spacing √V {:.3} m), the linear solve reached {:.1e}; the structure may have \
          lost its equilibrium (a collapse), or a sliver that the failures left is held by too few neighbours",
         at[0],

@@ -67,6 +67,26 @@ pub enum SolverError {
         /// The setting that likely caused it (key, value and why), if one is out of range.
         likely_cause: Option<String>,
     },
+    /// The direct solve of a round after failures stalled with an increment that moved a
+    /// particle by [`crate::protocol::relaxation::COLLAPSE_INCREMENT`] spacings or more: the
+    /// failed structure's stiffness is nearly singular under the load it has to carry (a
+    /// collapse). The fracture protocol records it as the run's end; elsewhere the solve stops.
+    LostEquilibrium {
+        /// The stage (the round's label).
+        stage: String,
+        /// Particles failed so far.
+        failed: usize,
+        /// The particle the increment moved most.
+        particle: usize,
+        /// Its position (m).
+        position: [f64; 2],
+        /// How far (m).
+        increment: f64,
+        /// Its spacing √V (m).
+        spacing: f64,
+        /// Residual the Newton iterations reached.
+        residual: f64,
+    },
     /// A stage did not reach the tolerance within the step limit.
     StepLimit {
         /// The stage.
@@ -121,6 +141,16 @@ impl std::fmt::Display for SolverError {
                 }
                 Ok(())
             }
+            SolverError::LostEquilibrium { stage, failed, particle, position, increment, spacing, residual } => write!(
+                f,
+                "stage \"{stage}\": no equilibrium after {failed} failed particles: the Newton iterations stalled at \
+                 residual {residual:.3e} with an increment that moved particle {particle} at ({:.3}, {:.3}) m by \
+                 {increment:.3e} m, {:.2} of its spacing {spacing:.3} m (the failed structure is nearly a mechanism \
+                 under its load: a collapse)",
+                position[0],
+                position[1],
+                increment / spacing
+            ),
             SolverError::Interrupted { stage, step } => {
                 write!(f, "interrupted in stage \"{stage}\" after step {step}")
             }

@@ -19,8 +19,12 @@ pub struct RunResult {
     pub initiation_zone: Option<String>,
     /// Its mode.
     pub initiation_mode: Option<String>,
-    /// Failure pressure (Pa): failed particles first link the inner and outer boundary.
+    /// Failure pressure (Pa): failed particles first link the inner and outer boundary, or,
+    /// where that came first, the failed lining lost its equilibrium (`lost_equilibrium`).
     pub failure: Option<f64>,
+    /// The pressure (Pa; 0 before any water) at which the failed lining lost its equilibrium
+    /// (a collapse; crushed before pressurization at 0), if the run ended so.
+    pub lost_equilibrium: Option<f64>,
     /// Particles that failed before pressurization.
     pub failed_before_pressurization: usize,
     /// The stage in which the lining failed through before any water pressure, if it did.
@@ -187,11 +191,19 @@ fn read_output(job: &Job, path: &Path) -> Result<Outcome, StudyError> {
                 *criteria.entry(criterion.to_string()).or_insert(0) += 1;
             }
             let first = &f["first_failure"];
+            let lost = &f["lost_equilibrium"];
+            let lost_equilibrium = if lost.is_object() {
+                Some(number(lost, "pressure")?.ok_or_else(|| bad("fracture.lost_equilibrium.pressure missing"))?)
+            } else {
+                None
+            };
+            let through = number(f, "failure_pressure")?;
             Ok(Outcome::Run(RunResult {
                 initiation: number(f, "initiation_pressure")?,
                 initiation_zone: text(&first["zone"]),
                 initiation_mode: text(&first["mode"]),
-                failure: number(f, "failure_pressure")?,
+                failure: failure_pressure(through, lost_equilibrium),
+                lost_equilibrium,
                 failed_before_pressurization: count(f, "failed_before_pressurization")?,
                 failed_through_before_pressurization: text(&f["failed_through_before_pressurization"]),
                 counts,
@@ -263,6 +275,11 @@ pub struct ConditionResult {
     pub failed_before_pressurization: Option<Stats>,
     /// Seeds whose lining failed through before any water pressure.
     pub failed_through_before_pressurization: usize,
+    /// Seeds whose failed lining lost its equilibrium before any water pressure (crushed).
+    pub crushed_before_pressurization: usize,
+    /// Seeds whose failure pressure is a loss of equilibrium during pressurization (a collapse
+    /// before any through-crack).
+    pub collapsed: usize,
     /// The homogeneous lining's run.
     pub homogeneous: Option<RunResult>,
     /// The FEM first crack.
@@ -297,6 +314,12 @@ pub struct StrengthOnly {
     pub runs: Vec<SeedRun>,
 }
 
+/// A run's failure pressure: its first through-crack, or where it lost its equilibrium during
+/// pressurization first (a collapse), that pressure; a lining crushed before any water has none.
+fn failure_pressure(through: Option<f64>, lost_equilibrium: Option<f64>) -> Option<f64> {
+    through.or(lost_equilibrium.filter(|&p| p > 0.0))
+}
+
 /// The failure pressure of a run that failed through during pressurization.
 fn failure_in_pressurization(r: &RunResult) -> Option<f64> {
     r.failure.filter(|_| r.initiation.is_some())
@@ -307,7 +330,7 @@ fn pressures(runs: &[SeedRun]) -> (Option<Stats>, Option<Stats>, Option<Stats>) 
     let seeds = runs.iter().map(|r| &r.result);
     let initiation: Vec<f64> = seeds.clone().filter_map(|r| r.initiation).collect();
     let failure: Vec<f64> = seeds.clone().filter_map(failure_in_pressurization).collect();
-    let gap: Vec<f64> = seeds.filter_map(|r| Some(r.failure? - r.initiation?)).collect();
+    let gap: Vec<f64> = seeds.filter_map(|r| Some(failure_in_pressurization(r)? - r.initiation?)).collect();
     (Stats::of(&initiation), Stats::of(&failure), Stats::of(&gap))
 }
 
@@ -444,6 +467,8 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
                 .iter()
                 .filter(|r| r.failed_through_before_pressurization.is_some())
                 .count(),
+            crushed_before_pressurization: seeds.iter().filter(|r| r.lost_equilibrium == Some(0.0)).count(),
+            collapsed: seeds.iter().filter(|r| r.lost_equilibrium.is_some_and(|p| p > 0.0)).count(),
             homogeneous,
             fem,
             homogeneous_vs_fem,
@@ -457,6 +482,43 @@ pub fn gather(spec: &StudySpec, states: &[JobState]) -> Result<Vec<ConditionResu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A seed whose lining collapsed counts with the pressure of its collapse, a crushed one
+    /// (no equilibrium before any water) with none.
+    #[test]
+    fn a_collapse_is_a_failure_pressure_and_a_crushed_lining_has_none() {
+        let run = |seed: u64, initiation: Option<f64>, through: Option<f64>, lost: Option<f64>| SeedRun {
+            seed,
+            job: format!("seed{seed}"),
+            result: RunResult {
+                initiation,
+                initiation_zone: None,
+                initiation_mode: None,
+                failure: failure_pressure(through, lost),
+                lost_equilibrium: lost,
+                failed_before_pressurization: 0,
+                failed_through_before_pressurization: None,
+                counts: BTreeMap::new(),
+                criteria: BTreeMap::new(),
+                stopped_by: String::new(),
+                wall_time_s: 1.0,
+                threads: 1,
+                particles: 1,
+            },
+        };
+        let runs = [
+            run(1, Some(1.0e6), Some(1.2e6), None),
+            run(2, Some(0.9e6), None, Some(1.1e6)),
+            run(3, None, None, Some(0.0)),
+        ];
+        let (initiation, failure, gap) = pressures(&runs);
+        assert_eq!(initiation.unwrap().n, 2);
+        let failure = failure.unwrap();
+        assert_eq!((failure.n, failure.min, failure.max), (2, 1.1e6, 1.2e6));
+        let gap = gap.unwrap();
+        assert_eq!(gap.n, 2);
+        assert!((gap.mean - 0.2e6).abs() < 1e-6);
+    }
 
     #[test]
     fn statistics_of_a_sample() {

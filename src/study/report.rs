@@ -465,7 +465,10 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
     let _ = writeln!(
         md,
         "Pressures in MPa, Weibull values as mean ± s.d. [min, max] over the finished seeds. Failed zones: \
-         tensile/shear/detached particles summed over the seeds.\n"
+         tensile/shear/detached particles summed over the seeds. The failure pressure is that of the first \
+         through-crack, or of a loss of equilibrium where the failed lining could no longer carry the pressure \
+         before a crack ran through (a collapse: the direct solve stalled with an increment of 2 % of a \
+         particle spacing or more); a lining that lost its equilibrium before any water was crushed.\n"
     );
     let _ = writeln!(
         md,
@@ -476,11 +479,16 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
         let starts: Vec<String> = c.initiation_zones.iter().map(|(z, n)| format!("{z} {n}")).collect();
         let before = match &c.failed_before_pressurization {
             Some(s) => format!(
-                "{:.1} particles (max {}){}",
+                "{:.1} particles (max {}){}{}",
                 s.mean,
                 s.max,
                 if c.failed_through_before_pressurization > 0 {
                     format!("; {} seeds failed through", c.failed_through_before_pressurization)
+                } else {
+                    String::new()
+                },
+                if c.crushed_before_pressurization > 0 {
+                    format!("; {} seeds crushed (no equilibrium)", c.crushed_before_pressurization)
                 } else {
                     String::new()
                 }
@@ -489,9 +497,14 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
         };
         let homogeneous = c.homogeneous.as_ref().map_or("–".into(), |h| {
             format!(
-                "{} / {}{}",
+                "{} / {}{}{}",
                 opt_mpa(h.initiation),
                 opt_mpa(h.failure),
+                match h.lost_equilibrium {
+                    Some(0.0) => " (crushed before any water)",
+                    Some(_) => " (by a loss of equilibrium)",
+                    None => "",
+                },
                 h.initiation_zone.as_ref().map_or(String::new(), |z| format!(" ({z})"))
             )
         });
@@ -516,7 +529,10 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
             c.seeds_finished,
             c.seeds,
             stats_mpa(&c.initiation),
-            stats_mpa(&c.failure),
+            match c.collapsed {
+                0 => stats_mpa(&c.failure),
+                n => format!("{} ({n} by a loss of equilibrium)", stats_mpa(&c.failure)),
+            },
             stats_mpa(&c.gap),
             if starts.is_empty() { "–".into() } else { starts.join(", ") },
             zone_counts(&c.counts),
