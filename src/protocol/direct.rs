@@ -141,6 +141,13 @@ pub const STALE_FACTOR_ITERATIONS: usize = 20;
 /// nothing, and would carry the state far from where K was assembled. The median keeps the
 /// neighbours of a loose particle from counting as loose with it.
 pub const LOOSE_STRAIN: f64 = 0.05;
+/// More particles than this loose in one increment are no sliver between cracks but the failed
+/// structure moving as a mechanism: a loss of equilibrium ([`SolverError::LostEquilibrium`]),
+/// not a detachment. Measured: the groups of particles detached at once in the heavy study runs
+/// (rock V and β = 0.7, seed 1) held 1–6 particles; the one loose set of β = 0.7 seed 1, in its
+/// lining round 37 (the stiffness near-singular after 37 failures), 1 009 particles at strains
+/// up to 782 spacings.
+pub const MAX_LOOSE_PARTICLES: usize = 50;
 
 /// What one direct solve did (in `summary.json` with each stage).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -934,13 +941,17 @@ impl Factorised {
                 return Err(singular(sim, stage, &[], "the solve gave a non-finite displacement"));
             }
             let du = anderson.step(&proposed, accelerate);
+            let largest = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
             if detect_loose {
                 let (particles, strain) = loose_particles(sim, &du);
+                if particles.len() > MAX_LOOSE_PARTICLES {
+                    let moved = largest.expect("a loose particle was moved");
+                    return Err(lost_equilibrium(sim, stage, moved, residual));
+                }
                 if !particles.is_empty() {
                     return Err(SolverError::Loose { stage: stage.to_string(), particles, strain });
                 }
             }
-            let largest = du.iter().map(|d| d[0].hypot(d[1])).enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
             if largest.map(|l| l.1) > largest_increment.map(|l: (usize, f64)| l.1) {
                 largest_increment = largest;
             }
@@ -972,6 +983,26 @@ impl Factorised {
             out.factorization_s = 0.0;
         }
         Ok((residual, out))
+    }
+}
+
+/// A loss of equilibrium at stage `stage` whose Newton increment moved `particle` most, by
+/// `increment` (m), the Newton iterations at `residual`.
+pub fn lost_equilibrium(
+    sim: &Simulation,
+    stage: &str,
+    (particle, increment): (usize, f64),
+    residual: f64,
+) -> SolverError {
+    let p = &sim.model.particles;
+    SolverError::LostEquilibrium {
+        stage: stage.to_string(),
+        failed: p.failure.iter().filter(|f| **f != FailureMode::None).count(),
+        particle,
+        position: p.position[particle],
+        increment,
+        spacing: p.volume[particle].sqrt(),
+        residual,
     }
 }
 

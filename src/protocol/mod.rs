@@ -93,7 +93,7 @@ pub fn run(sim: &mut Simulation, observer: &mut dyn Observer) -> RunOutcome {
     })();
     let error = match (result, fracturing.as_mut()) {
         (Err(lost @ SolverError::LostEquilibrium { .. }), Some(fr)) => {
-            fr.lost_equilibrium(&lost);
+            fr.lost_equilibrium(&lost, water_pressure(&sim.model));
             None
         }
         (result, _) => result.err(),

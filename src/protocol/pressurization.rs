@@ -856,20 +856,17 @@ impl Fracturing {
     }
 
     /// Records that the failed lining lost its equilibrium (`lost`, a
-    /// [`SolverError::LostEquilibrium`]) at the current pressure: the run ends there.
-    pub fn lost_equilibrium(&mut self, lost: &SolverError) {
+    /// [`SolverError::LostEquilibrium`]) at the internal water pressure `pressure` of that solve
+    /// (Pa; that of the last event, or of the probe above it): the run ends there.
+    pub fn lost_equilibrium(&mut self, lost: &SolverError, pressure: f64) {
         let SolverError::LostEquilibrium { stage, failed, .. } = lost else { return };
-        self.result.stopped_by = if self.pressure > 0.0 {
-            format!("the lining lost its equilibrium at p = {:.4} MPa (a collapse)", self.pressure / 1e6)
+        self.result.stopped_by = if pressure > 0.0 {
+            format!("the lining lost its equilibrium at p = {:.4} MPa (a collapse)", pressure / 1e6)
         } else {
             format!("the lining lost its equilibrium in stage {stage} before any water pressure (crushed)")
         };
-        self.result.lost_equilibrium = Some(LostEquilibrium {
-            stage: stage.clone(),
-            pressure: self.pressure,
-            failed: *failed,
-            reason: lost.to_string(),
-        });
+        self.result.lost_equilibrium =
+            Some(LostEquilibrium { stage: stage.clone(), pressure, failed: *failed, reason: lost.to_string() });
     }
 
     /// Records that the lining failed through in a stage before pressurization.

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use super::direct::Factorised;
+use super::direct::{DirectReport, Factorised};
 use super::observer::{Observer, StageSummary, StepReport};
 use super::pressurization::Fracturing;
 use crate::config::{Damping, Mode};
@@ -310,9 +310,6 @@ impl Relaxer {
     }
 }
 
-/// Why Newton iterations after failures stall where no setting is out of range: the last
-/// increment moved one particle far more than the model's strain would (a near-mechanism that
-/// the failures left, K near-singular there), or GMRES no longer solved K.
 /// The Newton increment, in spacings √V of the particle it moved most, from which a stalled
 /// solve after failures counts as a loss of equilibrium ([`SolverError::LostEquilibrium`]), as
 /// a load step of a nonlinear FE analysis that finds no equilibrium reads as a collapse. A
@@ -326,29 +323,20 @@ pub const COLLAPSE_INCREMENT: f64 = 0.02;
 
 /// The loss of equilibrium that a stalled direct solve after failures shows: an increment of
 /// [`COLLAPSE_INCREMENT`] spacings or more.
-fn lost_equilibrium(
-    sim: &Simulation,
-    summary: &StageSummary,
-    direct: &super::direct::DirectReport,
-) -> Option<SolverError> {
+fn lost_equilibrium(sim: &Simulation, summary: &StageSummary, direct: &DirectReport) -> Option<SolverError> {
     let p = &sim.model.particles;
-    let failed = p.failure.iter().filter(|f| **f != crate::sph::particles::FailureMode::None).count();
+    let failed = p.failure.iter().any(|f| *f != FailureMode::None);
     let (particle, increment) = direct.largest_increment?;
-    let spacing = p.volume[particle].sqrt();
-    (failed > 0 && increment >= COLLAPSE_INCREMENT * spacing).then(|| SolverError::LostEquilibrium {
-        stage: summary.name.clone(),
-        failed,
-        particle,
-        position: p.position[particle],
-        increment,
-        spacing,
-        residual: summary.residual,
-    })
+    (failed && increment >= COLLAPSE_INCREMENT * p.volume[particle].sqrt())
+        .then(|| super::direct::lost_equilibrium(sim, &summary.name, (particle, increment), summary.residual))
 }
 
-fn near_mechanism(sim: &Simulation, direct: &super::direct::DirectReport) -> Option<String> {
+/// Why Newton iterations after failures stall where no setting is out of range: an increment
+/// moved one particle far more than the model's strain would (a near-mechanism that the
+/// failures left, K near-singular there), or GMRES no longer solved K.
+fn near_mechanism(sim: &Simulation, direct: &DirectReport) -> Option<String> {
     let p = &sim.model.particles;
-    let failed = p.failure.iter().filter(|f| **f != crate::sph::particles::FailureMode::None).count();
+    let failed = p.failure.iter().filter(|f| **f != FailureMode::None).count();
     if failed == 0 {
         return None;
     }

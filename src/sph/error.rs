@@ -67,10 +67,12 @@ pub enum SolverError {
         /// The setting that likely caused it (key, value and why), if one is out of range.
         likely_cause: Option<String>,
     },
-    /// The direct solve of a round after failures stalled with an increment that moved a
-    /// particle by [`crate::protocol::relaxation::COLLAPSE_INCREMENT`] spacings or more: the
-    /// failed structure's stiffness is nearly singular under the load it has to carry (a
-    /// collapse). The fracture protocol records it as the run's end; elsewhere the solve stops.
+    /// The direct solve after failures finds no equilibrium: its Newton iterations stalled with
+    /// an increment that moved a particle by [`crate::protocol::relaxation::COLLAPSE_INCREMENT`]
+    /// spacings or more, or an increment would leave more than
+    /// [`crate::protocol::direct::MAX_LOOSE_PARTICLES`] particles loose. The failed structure's
+    /// stiffness is nearly singular under the load it has to carry (a collapse). The fracture
+    /// protocol records it as the run's end; elsewhere the solve stops.
     LostEquilibrium {
         /// The stage (the round's label).
         stage: String,
@@ -143,10 +145,9 @@ impl std::fmt::Display for SolverError {
             }
             SolverError::LostEquilibrium { stage, failed, particle, position, increment, spacing, residual } => write!(
                 f,
-                "stage \"{stage}\": no equilibrium after {failed} failed particles: the Newton iterations stalled at \
-                 residual {residual:.3e} with an increment that moved particle {particle} at ({:.3}, {:.3}) m by \
-                 {increment:.3e} m, {:.2} of its spacing {spacing:.3} m (the failed structure is nearly a mechanism \
-                 under its load: a collapse)",
+                "stage \"{stage}\": no equilibrium after {failed} failed particles (residual {residual:.3e}): \
+                 a Newton increment displaces particle {particle} at ({:.3}, {:.3}) m by {increment:.3e} m, {:.2} of its spacing \
+                 {spacing:.3} m (the failed structure is nearly a mechanism under its load: a collapse)",
                 position[0],
                 position[1],
                 increment / spacing
