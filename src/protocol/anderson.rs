@@ -26,6 +26,7 @@ pub struct Anderson {
     history: VecDeque<(Field, Field)>,
 }
 
+/// Σ a_i · b_i over the particles, in order.
 fn dot(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x[0] * y[0] + x[1] * y[1]).sum()
 }

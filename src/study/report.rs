@@ -357,6 +357,11 @@ fn figures(dir: &Path, report: &StudyReport) -> Result<Vec<(String, String)>, St
     Ok(out)
 }
 
+/// "1 seed", "n seeds".
+fn seeds(n: usize) -> String {
+    if n == 1 { "1 seed".into() } else { format!("{n} seeds") }
+}
+
 /// A pressure of each condition in MPa (NaN where the condition or the value is missing).
 fn column(conditions: &[Option<&ConditionResult>], f: &dyn Fn(&ConditionResult) -> Option<f64>) -> Vec<f64> {
     conditions.iter().map(|c| c.and_then(f).map_or(f64::NAN, |p| p / 1e6)).collect()
@@ -483,12 +488,12 @@ fn markdown(report: &StudyReport, figures: &[(String, String)]) -> String {
                 s.mean,
                 s.max,
                 if c.failed_through_before_pressurization > 0 {
-                    format!("; {} seeds failed through", c.failed_through_before_pressurization)
+                    format!("; {} failed through", seeds(c.failed_through_before_pressurization))
                 } else {
                     String::new()
                 },
                 if c.crushed_before_pressurization > 0 {
-                    format!("; {} seeds crushed (no equilibrium)", c.crushed_before_pressurization)
+                    format!("; {} crushed (no equilibrium)", seeds(c.crushed_before_pressurization))
                 } else {
                     String::new()
                 }
