@@ -686,7 +686,7 @@ fn csv(report: &StudyReport) -> String {
         "condition,label,depth_m,lining_thickness_m,rock_E_Pa,beta,lambda,weibull_shape,seeds_finished,\
          initiation_mean_Pa,initiation_sd_Pa,initiation_min_Pa,initiation_max_Pa,\
          failure_mean_Pa,failure_sd_Pa,failure_min_Pa,failure_max_Pa,gap_mean_Pa,\
-         failed_before_pressurization_mean,homogeneous_initiation_Pa,homogeneous_failure_Pa,\
+         failed_before_pressurization_mean,collapsed_seeds,crushed_seeds,homogeneous_initiation_Pa,homogeneous_failure_Pa,\
          fem_first_crack_Pa,fem_zone,fem_mode,homogeneous_vs_fem,\
          strength_only_seeds_finished,strength_only_initiation_mean_Pa,strength_only_failure_mean_Pa,\
          strength_only_failure_sd_Pa,strength_only_failure_min_Pa,strength_only_failure_max_Pa,\
@@ -717,6 +717,8 @@ fn csv(report: &StudyReport) -> String {
             s(&c.failure, |s| s.max),
             s(&c.gap, |s| s.mean),
             s(&c.failed_before_pressurization, |s| s.mean),
+            c.collapsed.to_string(),
+            c.crushed_before_pressurization.to_string(),
             num(c.homogeneous.as_ref().and_then(|h| h.initiation)),
             num(c.homogeneous.as_ref().and_then(|h| h.failure)),
             num(c.fem.as_ref().and_then(|f| f.pressure)),
