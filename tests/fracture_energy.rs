@@ -240,6 +240,11 @@ fn a_trial_failure_changed_near_it_is_the_change_of_the_whole_model() {
         assert_eq!(whole.load, near.load, "particle {c}: loads");
         assert_eq!(whole.correction, near.correction, "particle {c}: corrections");
         assert_eq!(whole.model.particles.stress, near.model.particles.stress, "particle {c}: stresses");
+        // what the change refreshed of the points is what a refresh of every point gives
+        let mut refreshed = near.clone();
+        refreshed.evaluate();
+        assert_eq!(refreshed.force, near.force, "particle {c}: forces after a whole evaluation");
+        assert_eq!(refreshed.load, near.load, "particle {c}: loads after a whole evaluation");
         let x = sim.model.particles.reference[c];
         let reach = 10.0 * sim.model.spacing(c);
         let rows: Vec<bool> = (0..changed.len())

@@ -145,17 +145,15 @@ fn self_equilibrate(release: &mut [[f64; 2]], position: &[[f64; 2]], mass: &[f64
     if on.is_empty() {
         return;
     }
-    let weight: Vec<f64> = (0..release.len()).map(|i| if acts(&release[i]) { mass[i] } else { 0.0 }).collect();
-    let total: f64 = on.iter().map(|&i| weight[i]).sum();
-    let centre = [0, 1].map(|a| on.iter().map(|&i| weight[i] * position[i][a]).sum::<f64>() / total);
-    let mut modes = vec![vec![[0.0; 2]; release.len()]; 3];
-    for &i in &on {
-        let r = [position[i][0] - centre[0], position[i][1] - centre[1]];
-        modes[0][i] = [1.0, 0.0];
-        modes[1][i] = [0.0, 1.0];
-        modes[2][i] = [-r[1], r[0]];
-    }
-    remove_modes(release, &modes, &weight, true);
+    // on those particles only (the modes and the weights vanish elsewhere): the same sums
+    let weight: Vec<f64> = on.iter().map(|&i| mass[i]).collect();
+    let total: f64 = weight.iter().sum();
+    let centre = [0, 1].map(|a| on.iter().zip(&weight).map(|(&i, w)| w * position[i][a]).sum::<f64>() / total);
+    let rotation = on.iter().map(|&i| [centre[1] - position[i][1], position[i][0] - centre[0]]).collect();
+    let modes = [vec![[1.0, 0.0]; on.len()], vec![[0.0, 1.0]; on.len()], rotation];
+    let mut acting: Vec<[f64; 2]> = on.iter().map(|&i| release[i]).collect();
+    remove_modes(&mut acting, &modes, &weight, true);
+    on.iter().zip(acting).for_each(|(&i, r)| release[i] = r);
 }
 
 /// How the displacement Δu = K'⁻¹ r of a trial is solved.

@@ -190,7 +190,8 @@ fn energy_events(
         if chunk[0].1 > earliest * (1.0 + TIE_TOLERANCE) {
             break;
         }
-        let (at_base, probe_base) = bases.get_or_insert_with(|| (energy::trial_base(at_p), energy::trial_base(probe)));
+        let (at_base, probe_base) =
+            bases.get_or_insert_with(|| rayon::join(|| energy::trial_base(at_p), || energy::trial_base(probe)));
         let rates: Vec<_> = chunk
             .par_iter()
             .map(|(failing, _)| {

@@ -21,7 +21,7 @@ use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
-use super::boundary::GhostState;
+use super::boundary::{Ghost, GhostState};
 use super::constitutive::{self, StressState};
 use super::error::SolverError;
 use super::failure::crack_segment;
@@ -110,6 +110,11 @@ pub struct Simulation {
     /// The own-side strain map of each particle at a material interface (empty when
     /// `solver.interface_strain` is off).
     interface_strain: Vec<Option<InterfaceStrain>>,
+    /// What the interface maps of every particle were computed from, while it holds (their
+    /// inputs change with the kernel configuration, the phases and the volumes only).
+    interface_maps_of: Option<Arc<MapInputs>>,
+    /// Counts the changes of the kernel configuration: neighbours, kernels, cut pairs.
+    kernel_generation: u64,
     /// Load stress σ̃_i seen by each particle from the stress carriers near it (`None`: no
     /// carrier within two rows, its own stress balances its deficiency).
     pub load: Vec<Option<Stress>>,
@@ -213,6 +218,8 @@ impl Simulation {
             stage_displacement: Vec::new(),
             correction: vec![IDENTITY; n],
             interface_strain: Vec::new(),
+            interface_maps_of: None,
+            kernel_generation: 0,
             load: vec![None; n],
             force: vec![[0.0; 2]; n],
             previous_force: vec![[0.0; 2]; n],
@@ -268,37 +275,37 @@ impl Simulation {
         self.points.extend_from_slice(&p.position);
         self.points.extend(self.ghost_states.iter().map(|g| g.position));
         self.stage_displacement.clone_from(&self.displacement);
-        self.stage_displacement.extend(self.model.ghosts.iter().map(|g| match g.source {
-            Some(s) if g.mirrors.iter().any(Option::is_some) => {
-                let mut u = self.displacement[s];
-                for (axis, _) in g.mirrors.iter().flatten() {
-                    u[*axis] = -u[*axis];
-                }
-                u
-            }
-            _ => [0.0; 2],
-        }));
+        self.stage_displacement.extend(self.model.ghosts.iter().map(|g| ghost_displacement(g, &self.displacement)));
         self.point_states.clear();
-        let current_volumes = self.model.scene.solver.kinematics == Kinematics::Updated;
-        self.point_states.extend((0..p.len()).map(|j| {
-            let solid = p.phase[j] == Phase::Solid;
-            // with kernels of the last configuration, volumes are that configuration's too
-            let volume = if solid && current_volumes { p.mass[j] / p.density[j] } else { p.volume[j] };
-            PointState { solid, velocity: p.velocity[j], stress: p.stress[j], volume, density: p.density[j] }
-        }));
-        let dx2 = self.model.lattice.dx.powi(2);
+        self.point_states.extend((0..p.len()).map(|j| particle_point_state(&self.model, j)));
         for (g, gs) in self.model.ghosts.iter().zip(&self.ghost_states) {
-            let (volume, density) = match g.source {
-                Some(s) if gs.solid => (self.point_states[s].volume, p.density[s]),
-                _ => (dx2, 0.0),
-            };
-            self.point_states.push(PointState {
-                solid: gs.solid,
-                velocity: gs.velocity,
-                stress: gs.stress,
-                volume,
-                density,
-            });
+            let state = ghost_point_state(&self.model, g, gs, &self.point_states);
+            self.point_states.push(state);
+        }
+    }
+
+    /// [`Simulation::refresh_points`] of the `flagged` particles and of the ghosts of flagged
+    /// sources (all with None): the whole refresh where no other particle changed since the
+    /// last one, at the cost of the flagged ones.
+    fn refresh_points_of(&mut self, flagged: Option<&[bool]>) {
+        let Some(flagged) = flagged else {
+            return self.refresh_points();
+        };
+        let p = &self.model.particles;
+        let n = p.len();
+        for j in (0..n).filter(|&j| flagged[j]) {
+            self.points[j] = p.position[j];
+            self.stage_displacement[j] = self.displacement[j];
+            self.point_states[j] = particle_point_state(&self.model, j);
+        }
+        for (k, g) in self.model.ghosts.iter().enumerate() {
+            if g.source.is_some_and(|s| flagged[s]) {
+                let gs = g.state(p, self.load_factor);
+                self.points[n + k] = gs.position;
+                self.stage_displacement[n + k] = ghost_displacement(g, &self.displacement);
+                self.point_states[n + k] = ghost_point_state(&self.model, g, &gs, &self.point_states);
+                self.ghost_states[k] = gs;
+            }
         }
     }
 
@@ -328,6 +335,7 @@ impl Simulation {
             })
         }));
         self.pair_kernel = Arc::new(cache);
+        self.kernel_generation += 1;
     }
 
     fn rebuild_neighbours(&mut self) {
@@ -361,6 +369,7 @@ impl Simulation {
         }
         self.seen_by = Arc::default();
         self.pair_crack = Arc::new(self.cut_pairs(None));
+        self.kernel_generation += 1;
         self.rebuild.mark_built(&self.points);
     }
 
@@ -376,20 +385,19 @@ impl Simulation {
         let p = &self.model.particles;
         let n = p.len();
         let opaque = self.model.scene.fracture.as_ref().is_some_and(|f| f.opaque_failures());
-        let segments: Vec<Option<([f64; 2], [f64; 2])>> = (0..n)
-            .map(|k| {
-                let normal = p.crack_normal[k];
-                (opaque && p.phase[k] != Phase::Solid && normal != [0.0; 2])
-                    .then(|| crack_segment(points[k], normal, self.model.spacing(k)))
-            })
-            .collect();
-        if cracks.is_empty() && segments.iter().all(Option::is_none) {
+        // a failed particle's crack, where it has one (computed for the rows' neighbours only)
+        let cuts = |k: usize| opaque && p.phase[k] != Phase::Solid && p.crack_normal[k] != [0.0; 2];
+        if cracks.is_empty() && !(0..n).any(cuts) {
             return vec![0; nl.indices.len()];
         }
-        let segments = &segments;
         let row = |i: usize| {
-            let blockers: Vec<usize> =
-                nl.of(i).iter().map(|&k| k as usize).filter(|&k| k < n && segments[k].is_some()).collect();
+            let blockers: Vec<_> = nl
+                .of(i)
+                .iter()
+                .map(|&k| k as usize)
+                .filter(|&k| k < n && cuts(k))
+                .map(|k| (k, crack_segment(points[k], p.crack_normal[k], self.model.spacing(k))))
+                .collect();
             nl.of(i).iter().map(move |&j| {
                 let (xi, xj) = (points[i], points[j as usize]);
                 if let Some(k) = cracks.iter().position(|c| segments_cross(xi, xj, c.a, c.b)) {
@@ -397,11 +405,8 @@ impl Simulation {
                 }
                 blockers
                     .iter()
-                    .find(|&&k| {
-                        let (a, b) = segments[k].expect("a blocker has a crack");
-                        k != j as usize && k != i && segments_cross(xi, xj, a, b)
-                    })
-                    .map_or(0, |&k| (cracks.len() + 1 + k) as u32)
+                    .find(|&&(k, (a, b))| k != j as usize && k != i && segments_cross(xi, xj, a, b))
+                    .map_or(0, |&(k, _)| (cracks.len() + 1 + k) as u32)
             })
         };
         let Some(rows) = rows else {
@@ -447,21 +452,26 @@ impl Simulation {
             own_load[i] = g.carrier;
         }
         if s.interface_strain && s.correction && self.model.scene.domain.layout == Layout::Fitted {
-            let maps = interface::strain_maps(&InterfaceInput {
-                model: &self.model,
-                neighbours: &self.neighbours,
-                pair_kernel: &self.pair_kernel,
-                pair_crack: &self.pair_crack,
-                kernel_points: &self.kernel_points,
-                point_states: &self.point_states,
-                correction: &self.correction,
-                rows: outer,
-            });
-            if outer.is_none() {
-                self.interface_strain = maps;
-            } else {
-                for (i, map) in rows::particles(n, outer).zip(maps) {
-                    self.interface_strain[i] = map;
+            let current = outer.is_none() && self.interface_maps_of.as_deref().is_some_and(|m| m.hold_for(self));
+            if !current {
+                let maps = interface::strain_maps(&InterfaceInput {
+                    model: &self.model,
+                    neighbours: &self.neighbours,
+                    pair_kernel: &self.pair_kernel,
+                    pair_crack: &self.pair_crack,
+                    kernel_points: &self.kernel_points,
+                    point_states: &self.point_states,
+                    correction: &self.correction,
+                    rows: outer,
+                });
+                if outer.is_none() {
+                    self.interface_strain = maps;
+                    self.interface_maps_of = MapInputs::of(self).map(Arc::new);
+                } else {
+                    for (i, map) in rows::particles(n, outer).zip(maps) {
+                        self.interface_strain[i] = map;
+                    }
+                    self.interface_maps_of = None;
                 }
             }
             for i in rows::particles(n, outer) {
@@ -620,9 +630,9 @@ impl Simulation {
     /// [`Simulation::evaluate`] of the inner particles of `rows` (inner, outer: the inner ones
     /// and their neighbours; `None`: all), the others kept.
     fn evaluate_rows(&mut self, rows: Option<(&[bool], &[bool])>) {
+        self.refresh_points_of(rows.map(|(_, outer)| outer));
         let listed = rows.map(|(inner, outer)| (rows::listed(inner), rows::listed(outer)));
         let rows = listed.as_ref().map(|(inner, outer)| (inner.as_slice(), outer.as_slice()));
-        self.refresh_points();
         self.compute_velocity_gradients(rows);
         self.compute_forces(rows);
     }
@@ -936,14 +946,18 @@ impl Simulation {
                 p.stress[i] = old_stress[i];
             }
         }
-        self.refresh_points();
+        let around = near.map(|(_, around)| around);
+        self.refresh_points_of(around);
         match near {
             None => {
                 self.rebuild_neighbours();
                 self.compute_pair_kernel();
                 self.displacement.fill([0.0; 2]);
             }
-            Some((_, around)) => self.pair_crack = Arc::new(self.cut_pairs(Some(around))),
+            Some((_, around)) => {
+                self.pair_crack = Arc::new(self.cut_pairs(Some(around)));
+                self.kernel_generation += 1;
+            }
         }
         let carried = |i: usize| near.is_none_or(|(inner, _)| inner[i]);
         for (_, c) in self.carried_force.iter_mut().enumerate().filter(|(i, _)| carried(*i)) {
@@ -957,8 +971,11 @@ impl Simulation {
                 if p.phase[i] == Phase::Solid { [-self.force[i][0], -self.force[i][1]] } else { [0.0; 2] };
         }
         p.stress = new_stress;
-        self.refresh_points();
-        self.add_formation_stress(old_phase, old_stress);
+        self.refresh_points_of(around);
+        // near a change there is no birth (`change_topology_near`), so no formation stress
+        if near.is_none() {
+            self.add_formation_stress(old_phase, old_stress);
+        }
     }
 
     /// The particles within `hops` neighbours of those that the last topology change changed
@@ -987,7 +1004,8 @@ impl Simulation {
     /// configuration is the current one ([`Simulation::rebased`]): only the particles within
     /// [`CHANGE_REACH`] neighbours of those `apply` changed (phase, group, stress, crack) are
     /// recomputed — the same numbers as the whole model's, since nothing else reads a changed
-    /// value — and returned as flags. A birth (its interface's formation stress), a model
+    /// value — and returned as flags (`apply` changes no position, velocity or density of a
+    /// particle whose phase, group, stress and crack it leaves). A birth (its interface's formation stress), a model
     /// without supports (its rigid-mode removal sums over every particle) or a state not
     /// rebased changes the whole model; then every flag is set.
     pub fn change_topology_near(&mut self, apply: impl FnOnce(&mut Model)) -> Vec<bool> {
@@ -1288,6 +1306,75 @@ impl Before {
             stress: p.stress.clone(),
             crack_normal: p.crack_normal.clone(),
         }
+    }
+}
+
+/// Particle j as its neighbours see it; with kernels of the last configuration
+/// (updated kinematics), its volume is that configuration's too.
+fn particle_point_state(model: &Model, j: usize) -> PointState {
+    let p = &model.particles;
+    let solid = p.phase[j] == Phase::Solid;
+    let volume = if solid && model.scene.solver.kinematics == Kinematics::Updated {
+        p.mass[j] / p.density[j]
+    } else {
+        p.volume[j]
+    };
+    PointState { solid, velocity: p.velocity[j], stress: p.stress[j], volume, density: p.density[j] }
+}
+
+/// Ghost g (state `gs`) as its neighbours see it: a solid source's volume and density
+/// (`particles`: the particles' point states), else a lattice cell and no density.
+fn ghost_point_state(model: &Model, g: &Ghost, gs: &GhostState, particles: &[PointState]) -> PointState {
+    let (volume, density) = match g.source {
+        Some(s) if gs.solid => (particles[s].volume, model.particles.density[s]),
+        _ => (model.lattice.dx.powi(2), 0.0),
+    };
+    PointState { solid: gs.solid, velocity: gs.velocity, stress: gs.stress, volume, density }
+}
+
+/// The stage displacement of ghost g from the particles' `displacement`: a mirror ghost's
+/// mirrored, a fixed one's zero.
+fn ghost_displacement(g: &Ghost, displacement: &[[f64; 2]]) -> [f64; 2] {
+    match g.source {
+        Some(s) if g.mirrors.iter().any(Option::is_some) => {
+            let mut u = displacement[s];
+            for (axis, _) in g.mirrors.iter().flatten() {
+                u[*axis] = -u[*axis];
+            }
+            u
+        }
+        _ => [0.0; 2],
+    }
+}
+
+/// What the interface maps ([`interface::strain_maps`]) of a state depend on besides its
+/// model's materials: the kernel configuration (its neighbours, kernels and cut pairs, by
+/// its count of changes), the phases and the volumes.
+struct MapInputs {
+    kernel_generation: u64,
+    phase: Vec<Phase>,
+    volume: Vec<f64>,
+}
+
+impl MapInputs {
+    /// The inputs of `sim`'s maps; None with updated kinematics (the volumes follow the
+    /// deformation, so the maps change with every step).
+    fn of(sim: &Simulation) -> Option<MapInputs> {
+        let p = &sim.model.particles;
+        (sim.model.scene.solver.kinematics != Kinematics::Updated).then(|| MapInputs {
+            kernel_generation: sim.kernel_generation,
+            phase: p.phase.clone(),
+            volume: p.volume.clone(),
+        })
+    }
+
+    /// Whether maps computed from these inputs are those of `sim`.
+    fn hold_for(&self, sim: &Simulation) -> bool {
+        let p = &sim.model.particles;
+        sim.model.scene.solver.kinematics != Kinematics::Updated
+            && self.kernel_generation == sim.kernel_generation
+            && self.phase == p.phase
+            && self.volume == p.volume
     }
 }
 
