@@ -180,3 +180,38 @@ fn a_loose_particle_is_told_from_its_neighbours_and_from_smooth_motion() {
     assert_eq!(loose, vec![centre]);
     assert!((strain - 0.1).abs() < 0.01, "strain {strain}");
 }
+
+/// Where the compact symmetric part of K is not positive definite — rock V (E = 1 GPa,
+/// ν = 0.38) beside the 30 GPa lining, from the lining stage on — its Cholesky factor shifted
+/// by `INDEFINITE_SHIFT`, with K solved exactly on sectors of the material interfaces' band
+/// (`interface_corrections`), preconditions GMRES as the compact part does elsewhere.
+/// Measured on this homogeneous lining (30 m model, dx 0.3 m, to the third failure): 5–23
+/// GMRES iterations per solve, one factorisation from the lining stage to the end. On its
+/// Weibull lining (seed 1): 8–18, where the shifted factor without the corrections took 72–79
+/// and the energy Hessian the solve fell back to before 52–57 with a factorisation at every
+/// topology change (6.4 s each against 1 s), with the same failures at the same pressures
+/// (the initiation 583 036.016 Pa in both, to 2e-12). The bound 35 is the worst plus half;
+/// the corrections lost, it fails.
+#[test]
+fn an_indefinite_compact_part_is_shifted_and_corrected_at_the_interfaces() {
+    let mut o: Vec<String> = common::HOMOGENEOUS_LINING_30M.iter().map(|s| s.to_string()).collect();
+    o.retain(|s| !s.starts_with("fracture.max_failed") && !s.starts_with("fracture.pressure_start"));
+    o.extend(["materials.rock.E=1.0e9", "materials.rock.nu=0.38", "materials.rock.rho=2150.0"].map(String::from));
+    o.push("fracture.max_failed=3".into());
+    let scene = Scene::from_toml(builtin::scene_text("lined-tunnel-fracture").unwrap(), &o).expect("valid scene");
+    let mut sim = Simulation::new(Model::build(&scene).expect("model"));
+    let outcome = protocol::run(&mut sim, &mut Silent);
+    assert!(outcome.error.is_none(), "{:?}", outcome.error);
+    let from_lining = outcome.stages.iter().skip_while(|s| s.name != "lining");
+    let mut solves = 0;
+    for s in from_lining {
+        let Some(d) = &s.direct else { continue };
+        println!("{}: {}, {} GMRES, factor age {}", s.name, d.factorization, d.linear_iterations, d.factor_age);
+        assert_eq!(d.factorization, iksph::protocol::direct::SHIFTED, "{}", s.name);
+        assert!(d.interface_unknowns > 0, "{}: no interface corrections", s.name);
+        assert!(d.linear_iterations <= 35, "{}: {} GMRES iterations", s.name, d.linear_iterations);
+        assert!(s.residual < 1e-9, "{}: residual {:.1e}", s.name, s.residual);
+        solves += 1;
+    }
+    assert!(solves >= 3, "{solves} solves from the lining stage on");
+}

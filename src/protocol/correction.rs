@@ -13,8 +13,14 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::Lu;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
-use super::direct::Factorised;
+use super::direct::{CORRECTION_REACH, Factorised};
+use crate::sph::Simulation;
 use crate::sph::stiffness::Stiffness;
+
+/// The unknowns of one sector of the interface band ([`interface_corrections`]): the sparse
+/// LU of K's block there takes milliseconds, where one LU of the whole band (10 500 unknowns
+/// on the rock V model of `tests/direct.rs`) took 7.4 s.
+pub const SECTOR_UNKNOWNS: usize = 700;
 
 /// The LU of K's block on one patch of particles, in the unknowns of the topology it was
 /// computed for.
@@ -79,6 +85,37 @@ impl LocalCorrection {
             }
         }
     }
+}
+
+/// The corrections of a factor of K's shifted compact symmetric part
+/// ([`crate::protocol::direct::SHIFTED`]) on the material interfaces of the fitted layers:
+/// there K has its largest unsymmetric terms (the own-side strain of a stiff lining on a soft
+/// rock), which no symmetric factor holds. The band of solids within [`CORRECTION_REACH`]
+/// neighbours of an interface, cut into angular sectors about its centroid of about
+/// [`SECTOR_UNKNOWNS`] unknowns each, every sector with one neighbour hop of the next for
+/// overlap: K solved exactly on each, one multiplicative Schwarz step after another
+/// ([`LocalCorrection::apply`]); none where the model has no interface.
+pub fn interface_corrections(sim: &Simulation, stiffness: &Stiffness, unknown: &[[usize; 2]]) -> Vec<LocalCorrection> {
+    let Some(band) = sim.near_interfaces(CORRECTION_REACH) else {
+        return Vec::new();
+    };
+    let x = &sim.model.particles.reference;
+    let members: Vec<usize> = (0..band.len()).filter(|&i| band[i]).collect();
+    let centre = [0, 1].map(|a| members.iter().map(|&i| x[i][a]).sum::<f64>() / members.len() as f64);
+    let unknowns: usize = members.iter().map(|&i| unknown[i].iter().filter(|&&k| k != usize::MAX).count()).sum();
+    let sectors = unknowns.div_ceil(SECTOR_UNKNOWNS).max(1);
+    let sector = |i: usize| {
+        let turn = ((x[i][1] - centre[1]).atan2(x[i][0] - centre[0]) / std::f64::consts::TAU).rem_euclid(1.0);
+        ((turn * sectors as f64) as usize).min(sectors - 1)
+    };
+    (0..sectors)
+        .filter_map(|k| {
+            let core = (0..band.len()).map(|i| band[i] && sector(i) == k).collect();
+            let patch: Vec<bool> =
+                sim.neighbourhood(core, 1).iter().zip(&band).map(|(&near, &on)| near && on).collect();
+            LocalCorrection::new(stiffness, unknown, &patch)
+        })
+        .collect()
 }
 
 #[cfg(test)]

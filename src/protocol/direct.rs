@@ -50,7 +50,7 @@ use faer::{Conj, Mat, MatMut, Par, Side};
 use serde::Serialize;
 
 use super::anderson::Anderson;
-use super::correction::LocalCorrection;
+use super::correction::{LocalCorrection, interface_corrections};
 use super::ordering::nested_dissection;
 use super::recycling::{self, Recycled};
 use super::subtrees::SubtreeSplit;
@@ -120,9 +120,21 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 /// The factorisation label of GMRES on K preconditioned by the Cholesky factor of the compact
 /// stiffness's symmetric part.
 pub const PRECONDITIONED: &str = "gmres on K, cholesky of the compact symmetric part";
+/// The same with the compact symmetric part shifted by [`INDEFINITE_SHIFT`] of its diagonal
+/// (where it is not positive definite and the model has material interfaces) and K solved
+/// exactly on the interfaces' band ([`interface_corrections`]).
+pub const SHIFTED: &str = "gmres on K, cholesky of the compact symmetric part shifted, interface corrections";
 /// The same with the Cholesky factor of the energy Hessian, K without the unsymmetric terms
-/// (where the compact one is not positive definite).
+/// (where not even the shifted compact part is positive definite).
 pub const SYMMETRIC_PART: &str = "gmres on K, cholesky of the energy hessian";
+/// The relative shift P_ii ← (1 + s) P_ii of the compact symmetric part's diagonal where that
+/// part is not positive definite. Measured on rock V (E = 1 GPa, ν = 0.38) beside the
+/// 30 GPa lining (30 m model of `tests/direct.rs`, dx 0.3 m): in the lining stage the part is
+/// indefinite, 1e-5 not enough, 1e-4 and 1e-3 positive definite with the same GMRES
+/// iterations (72–79 per solve with no interface corrections, 13–18 with them). The
+/// energy Hessian it replaces there (of the full stencil) took 6.4 s to factorise against
+/// 1 s.
+pub const INDEFINITE_SHIFT: f64 = 1e-4;
 /// ‖K φ‖ / (max K_ii ‖φ‖) below which a rigid mode φ of a body is free.
 const FREE_MODE: f64 = 1e-8;
 /// GMRES iterations of one linear solve with a factor of K itself (or its compact part).
@@ -152,7 +164,7 @@ pub const MAX_LOOSE_PARTICLES: usize = 50;
 /// What one direct solve did (in `summary.json` with each stage).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DirectReport {
-    /// "cholesky" (of K), [`PRECONDITIONED`], [`SYMMETRIC_PART`] or "lu" (of K).
+    /// "cholesky" (of K), [`PRECONDITIONED`], [`SHIFTED`], [`SYMMETRIC_PART`] or "lu" (of K).
     pub factorization: &'static str,
     /// Unknowns (two per solid particle, less the pinned ones).
     pub unknowns: usize,
@@ -172,6 +184,8 @@ pub struct DirectReport {
     pub local_corrections: usize,
     /// The unknowns of those corrections' patches in all.
     pub correction_unknowns: usize,
+    /// The unknowns of the interface band's corrections ([`SHIFTED`]; 0 without).
+    pub interface_unknowns: usize,
     /// Newton iterations (one back-substitution and one force evaluation each).
     pub iterations: u64,
     /// GMRES iterations of all the Newton iterations (0 where K's own factor solves directly).
@@ -352,6 +366,9 @@ pub struct Factorised {
     /// A kept factor's local corrections, one per topology change since it was computed,
     /// oldest first.
     corrections: Vec<Arc<LocalCorrection>>,
+    /// The corrections of a [`SHIFTED`] factor on the interface band, computed with it and
+    /// applied before the others.
+    interface_corrections: Vec<Arc<LocalCorrection>>,
     report: DirectReport,
 }
 
@@ -478,7 +495,22 @@ impl Factorised {
         let (factor, factorization) = Self::factor(sim, stage, &stiffness, asymmetries.value(), &numbering)?;
         let factorization_s = started.elapsed().as_secs_f64();
         let times = (assembly_s, factorization_s);
-        Ok(Self::with_factor(sim, stiffness, asymmetries, numbering, factor, factorization, times))
+        let mut out = Self::with_factor(sim, stiffness, asymmetries, numbering, factor, factorization, times);
+        out.correct_interfaces(sim);
+        Ok(out)
+    }
+
+    /// The interface band's corrections of a [`SHIFTED`] factor ([`interface_corrections`]),
+    /// their time added to the factorisation's.
+    fn correct_interfaces(&mut self, sim: &Simulation) {
+        self.interface_corrections.clear();
+        if self.report.factorization == SHIFTED {
+            let started = Instant::now();
+            let corrections = interface_corrections(sim, &self.stiffness, &self.unknown);
+            self.interface_corrections = corrections.into_iter().map(Arc::new).collect();
+            self.report.factorization_s += started.elapsed().as_secs_f64();
+        }
+        self.report.interface_unknowns = self.interface_corrections.iter().map(|c| c.unknowns()).sum();
     }
 
     /// Assembles K at the current state of `sim` and keeps `earlier`'s factor (of an earlier
@@ -531,7 +563,14 @@ impl Factorised {
             return Self::factorise(sim, stage, stiffness, asymmetries, numbering, assembly_s);
         }
         let Factorised {
-            factor, factor_unknown, factor_unknowns, most_linear_iterations, mut corrections, report, ..
+            factor,
+            factor_unknown,
+            factor_unknowns,
+            most_linear_iterations,
+            mut corrections,
+            interface_corrections,
+            report,
+            ..
         } = earlier;
         let asymmetries = asymmetries.unwrap_or_else(|| stiffness.row_asymmetries());
         let mut out =
@@ -540,6 +579,8 @@ impl Factorised {
         out.factor_unknowns = factor_unknowns;
         out.most_linear_iterations = most_linear_iterations;
         out.report.factor_age = report.factor_age + 1;
+        out.report.interface_unknowns = report.interface_unknowns;
+        out.interface_corrections = interface_corrections;
         // the spliced rows are the change's; after a full assembly the change is not known and
         // only the earlier corrections stand
         if near.is_some()
@@ -634,17 +675,26 @@ impl Factorised {
         // factor), with GMRES on K doing the rest; LU of K only where that part is not positive
         // definite.
         let exact = asymmetry <= SYMMETRY_TOLERANCE && sim.model.scene.solver.hourglass <= 0.0;
-        // where the compact part is not positive definite (the crack block's), the symmetric
-        // energy Hessian (K without the unsymmetric terms) of the full stencil
-        let cholesky = |k: &Stiffness, symmetric: bool, single: bool| {
-            Self::cholesky(k, &sim.model.particles.reference, unknown, unknowns, symmetric, single)
+        // where the compact part is not positive definite and the model has material
+        // interfaces (a stiff lining on soft rock), that part shifted, with the interface
+        // corrections; elsewhere (the crack block's, Kirsch's) or where not even that, the
+        // symmetric energy Hessian (K without the unsymmetric terms) of the full stencil
+        let cholesky = |k: &Stiffness, symmetric: bool, single: bool, shift: f64| {
+            Self::cholesky(k, &sim.model.particles.reference, unknown, unknowns, symmetric, single, shift)
         };
         let factored = if exact {
-            cholesky(stiffness, true, false).map(|llt| (llt, "cholesky"))
+            cholesky(stiffness, true, false, 0.0).map(|llt| (llt, "cholesky"))
         } else {
-            cholesky(&sim.preconditioner_stiffness(true), false, true).map(|llt| (llt, PRECONDITIONED)).or_else(|_| {
-                cholesky(&sim.preconditioner_stiffness(false), true, true).map(|llt| (llt, SYMMETRIC_PART))
-            })
+            let compact = sim.preconditioner_stiffness(true);
+            cholesky(&compact, false, true, 0.0)
+                .map(|llt| (llt, PRECONDITIONED))
+                .or_else(|e| match sim.near_interfaces(0) {
+                    Some(_) => cholesky(&compact, false, true, INDEFINITE_SHIFT).map(|llt| (llt, SHIFTED)),
+                    None => Err(e),
+                })
+                .or_else(|_| {
+                    cholesky(&sim.preconditioner_stiffness(false), true, true, 0.0).map(|llt| (llt, SYMMETRIC_PART))
+                })
         };
         Ok(match factored {
             Ok((llt, label)) => (Factor::Cholesky(llt), label),
@@ -688,6 +738,7 @@ impl Factorised {
             factor_age: 0,
             local_corrections: 0,
             correction_unknowns: 0,
+            interface_unknowns: 0,
             iterations: 0,
             linear_iterations: 0,
             linear_residual: 0.0,
@@ -706,6 +757,7 @@ impl Factorised {
             most_linear_iterations: 0,
             recycled: Recycled::default(),
             corrections: Vec::new(),
+            interface_corrections: Vec::new(),
             unknown,
             unknowns,
             free_modes,
@@ -733,6 +785,7 @@ impl Factorised {
         self.most_linear_iterations = 0;
         self.corrections.clear();
         self.report.factorization_s += started.elapsed().as_secs_f64();
+        self.correct_interfaces(sim);
         Ok(())
     }
 
@@ -766,8 +819,9 @@ impl Factorised {
     }
 
     /// Cholesky factor of the lower triangle of `stiffness` (`symmetric`) or of its symmetric
-    /// part on its pattern, in single precision where `single` (a preconditioner's), in the
-    /// nested-dissection order of the particles at `position` ([`nested_dissection`]).
+    /// part on its pattern, its diagonal raised by `shift` of itself, in single precision where
+    /// `single` (a preconditioner's), in the nested-dissection order of the particles at
+    /// `position` ([`nested_dissection`]).
     fn cholesky(
         stiffness: &Stiffness,
         position: &[[f64; 2]],
@@ -775,9 +829,11 @@ impl Factorised {
         unknowns: usize,
         symmetric: bool,
         single: bool,
+        shift: f64,
     ) -> Result<Cholesky, LltError> {
         let value = |i: usize, a: usize, m: usize, c: usize, v: f64| {
-            if symmetric { v } else { 0.5 * (v + stiffness.block(m, i).map_or(0.0, |t| t[c][a])) }
+            let v = if symmetric { v } else { 0.5 * (v + stiffness.block(m, i).map_or(0.0, |t| t[c][a])) };
+            if i == m && a == c { v * (1.0 + shift) } else { v }
         };
         let (col_ptr, row_idx, values) = Self::columns(stiffness, unknown, |row, col| row >= col, value);
         let mut point = vec![[0.0; 2]; unknowns];
@@ -871,7 +927,7 @@ impl Factorised {
         for (new, old) in pairs().filter(|&(new, _)| new != usize::MAX) {
             x[new] = rhs[(old, 0)];
         }
-        for correction in &self.corrections {
+        for correction in self.interface_corrections.iter().chain(&self.corrections) {
             correction.apply(&self.stiffness, &self.unknown, b, &mut x);
         }
         x

@@ -982,11 +982,23 @@ impl Simulation {
     /// (phase, group, stress, crack); None before any change and after a birth (its
     /// interface's formation stress reaches further).
     pub fn near_last_change(&self, hops: usize) -> Option<Vec<bool>> {
-        let mut near = self.last_change.clone()?;
+        Some(self.neighbourhood(self.last_change.clone()?, hops))
+    }
+
+    /// The particles within `hops` neighbours of a material interface of the fitted layers
+    /// (those with an interface map, `solver.interface_strain`); None where there is none.
+    pub fn near_interfaces(&self, hops: usize) -> Option<Vec<bool>> {
+        let n = self.model.particles.len();
+        let at: Vec<bool> = (0..n).map(|i| self.interface_strain.get(i).is_some_and(Option::is_some)).collect();
+        at.contains(&true).then(|| self.neighbourhood(at, hops))
+    }
+
+    /// The `flagged` particles and those within `hops` neighbours of them.
+    pub fn neighbourhood(&self, mut flagged: Vec<bool>, hops: usize) -> Vec<bool> {
         for _ in 0..hops {
-            near = self.with_neighbours(&near);
+            flagged = self.with_neighbours(&flagged);
         }
-        Some(near)
+        flagged
     }
 
     /// A copy of this state with its kernel configuration made the current one — a topology
