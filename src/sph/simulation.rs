@@ -1380,13 +1380,11 @@ impl MapInputs {
         })
     }
 
-    /// Whether maps computed from these inputs are those of `sim`.
+    /// Whether maps computed from these inputs (made only without updated kinematics,
+    /// [`MapInputs::of`]) are those of `sim`.
     fn hold_for(&self, sim: &Simulation) -> bool {
         let p = &sim.model.particles;
-        sim.model.scene.solver.kinematics != Kinematics::Updated
-            && self.kernel_generation == sim.kernel_generation
-            && self.phase == p.phase
-            && self.volume == p.volume
+        self.kernel_generation == sim.kernel_generation && self.phase == p.phase && self.volume == p.volume
     }
 }
 
